@@ -1,0 +1,141 @@
+"""One typed config for every parameter of LEGS-POMDP (paper section 3).
+
+The paper gives the equations but few numbers; where it is silent the default is ours and the
+docstring of each field group says why. Every result prints the config it used (`to_dict`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+@dataclass(frozen=True)
+class VisionConfig:
+    """Fan-shaped sensor, Eq. 4. Distances in metres, angles in degrees.
+
+    A 90-degree field of view and a 4 m range are a Spot body camera after segmentation;
+    r0 is the range where detection is most reliable.
+    """
+
+    fov_deg: float = 90.0
+    max_range: float = 4.0
+    r0: float = 2.0
+    sigma_theta_deg: float = 30.0
+    sigma_r: float = 1.5
+    p_max: float = 0.95  # detection probability at the fan's sweet spot
+    false_positive: float = 0.01  # detection on an empty visible cell
+    object_density: float = 0.05  # prior chance that a non-target cell holds a look-alike object
+
+
+@dataclass(frozen=True)
+class GestureConfig:
+    """Pointing cone, Eq. 6. sigma_g = max(sigma_min, spread_scale * spread of the vectors)."""
+
+    sigma_min_deg: float = 10.0
+    spread_scale: float = 1.0
+    single_vector_opening_deg: float = 15.0  # paper, Table 1: opening for single-vector cones
+
+
+@dataclass(frozen=True)
+class LanguageConfig:
+    """Similarity to likelihood, Eq. 5: P_l = eps_minus + (eps_plus - eps_minus) * kappa.
+
+    Cells with no candidate object get `background_kappa`: an unseen object there may still
+    match, so it sits between a poor match and a good one.
+    """
+
+    eps_minus: float = 0.1
+    eps_plus: float = 0.9
+    background_kappa: float = 0.5
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Modality weights of the log-linear fusion, Eq. 1."""
+
+    w_v: float = 1.0
+    w_g: float = 1.0
+    w_l: float = 1.0
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """R(s, a) and gamma of section 3.1: sparse find reward, small step costs."""
+
+    find_correct: float = 100.0
+    find_wrong: float = -100.0
+    move: float = -1.0
+    look: float = -1.0
+    gamma: float = 0.95
+
+
+@dataclass(frozen=True)
+class BeliefConfig:
+    """Particle belief: resample below an effective sample size, reinvigorate a fraction."""
+
+    n_particles: int = 2000
+    resample_ess: float = 0.5  # resample when ESS < resample_ess * N
+    reinvigorate: float = 0.05  # fraction of particles redrawn uniformly after resampling
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Budgets and constants of the tree-search planners (PO-UCT, POMCP) and heuristics."""
+
+    num_sims: int = 2000
+    time_budget_s: float = 0.0  # > 0: plan for this long instead of num_sims
+    max_depth: int = 10
+    exploration: float = 100.0  # UCB1 constant c; rewards are in the +-100 range
+    max_nodes: int = 400_000
+    heuristic_find_threshold: float = 0.5  # belief heuristic: find when the best cell in view has this
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class LegsConfig:
+    vision: VisionConfig = field(default_factory=VisionConfig)
+    gesture: GestureConfig = field(default_factory=GestureConfig)
+    language: LanguageConfig = field(default_factory=LanguageConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    belief: BeliefConfig = field(default_factory=BeliefConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    def replace(self, **overrides: dict[str, Any]) -> LegsConfig:
+        """A copy with some fields of some groups changed: `cfg.replace(planner={"num_sims": 50})`."""
+        groups = {}
+        for name, values in overrides.items():
+            group = getattr(self, name)
+            groups[name] = dataclasses.replace(group, **values)
+        return dataclasses.replace(self, **groups)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LegsConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown config group(s) {sorted(unknown)}; expected {sorted(known)}")
+        cfg = cls()
+        for name, values in data.items():
+            group_fields = {f.name for f in dataclasses.fields(getattr(cfg, name))}
+            bad = set(values) - group_fields
+            if bad:
+                raise ValueError(f"unknown field(s) {sorted(bad)} in config group '{name}'")
+        return cfg.replace(**data)
+
+    @classmethod
+    def load(cls, path: str | Path) -> LegsConfig:
+        return cls.from_dict(yaml.safe_load(Path(path).read_text()) or {})
+

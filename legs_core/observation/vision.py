@@ -1,0 +1,124 @@
+"""The decaying fan-shaped vision sensor, paper Eq. 4.
+
+P_v(o_v = 1 | s) = p_max * exp(-theta_diff^2 / 2 sigma_theta^2) * exp(-(r - r0)^2 / 2 sigma_r^2)
+for a cell inside the field of view, within the maximum range and in line of sight (obstacles
+occlude); 0 elsewhere. theta_diff is the angle between the camera axis (the robot's heading) and
+the direction to the cell centre, r the distance in metres.
+
+An observation is the set of visible cells where an object was detected. The detector cannot tell
+the target from a look-alike (the state is object-independent), so for a hypothesised target cell t
+in the fan the likelihood ratio against "t is not the target" is
+    detected:      p(t) / q(t)              not detected: (1 - p(t)) / (1 - q(t))
+with q(t) = rho * p(t) + (1 - rho) * fp the chance of a detection at t when the target is elsewhere
+(rho: prior density of look-alike objects, fp: false-positive rate). Cells outside the fan: ratio 1.
+This is Eq. 4 turned into a normalisable observation model; the log of it is what fusion adds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import VisionConfig
+from ..world import World
+
+
+@dataclass(frozen=True)
+class VisionObservation:
+    """What one LOOK saw: the packed pose it was taken from and the cells with a detection."""
+
+    pose: int
+    detections: frozenset[int]
+
+
+class FanSensor:
+    """Eq. 4 for every pose of one world, precomputed as a compressed (CSR) table.
+
+    `start[pose]:start[pose+1]` index `cells` (visible cell indices) and `p` (their P_v).
+    """
+
+    def __init__(self, world: World, cfg: VisionConfig) -> None:
+        self.world = world
+        self.cfg = cfg
+        self.start, self.cells, self.p = _fan_tables(world, cfg)
+        self.q = cfg.object_density * self.p + (1.0 - cfg.object_density) * cfg.false_positive
+
+    def fan(self, pose: int) -> tuple[np.ndarray, np.ndarray]:
+        """Visible cells from a packed pose and their detection probabilities P_v."""
+        lo, hi = self.start[pose], self.start[pose + 1]
+        return self.cells[lo:hi], self.p[lo:hi]
+
+    def loglik(self, obs: VisionObservation) -> np.ndarray:
+        """(H, W) log-likelihood ratio of `obs` for each hypothesised target cell."""
+        lo, hi = self.start[obs.pose], self.start[obs.pose + 1]
+        cells, p, q = self.cells[lo:hi], self.p[lo:hi], self.q[lo:hi]
+        seen = np.isin(cells, np.fromiter(obs.detections, dtype=np.int64, count=len(obs.detections)))
+        out = np.zeros(self.world.n_cells)
+        out[cells] = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
+        return out.reshape(self.world.shape)
+
+    def sample(self, pose: int, object_cells: np.ndarray, rng: np.random.Generator) -> VisionObservation:
+        """Draw a LOOK's detections: each visible object with P_v, each empty visible cell with fp."""
+        cells, p = self.fan(pose)
+        occupied = np.isin(cells, object_cells)
+        chance = np.where(occupied, p, self.cfg.false_positive)
+        hits = cells[rng.random(len(cells)) < chance]
+        return VisionObservation(pose, frozenset(int(c) for c in hits))
+
+
+def detection_probability(cfg: VisionConfig, theta_diff: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Eq. 4 inside the fan: Gaussian decay in angle (radians) and range (metres)."""
+    sigma_theta = np.radians(cfg.sigma_theta_deg)
+    return (
+        cfg.p_max
+        * np.exp(-(theta_diff**2) / (2 * sigma_theta**2))
+        * np.exp(-((r - cfg.r0) ** 2) / (2 * cfg.sigma_r**2))
+    )
+
+
+def _fan_tables(world: World, cfg: VisionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    reach = int(np.ceil(cfg.max_range / world.cell_size))
+    offsets = np.array([(dx, dy) for dy in range(-reach, reach + 1) for dx in range(-reach, reach + 1)
+                        if (dx, dy) != (0, 0)])
+    dist = np.hypot(offsets[:, 0], offsets[:, 1]) * world.cell_size
+    offsets, dist = offsets[dist <= cfg.max_range], dist[dist <= cfg.max_range]
+    bearing = np.arctan2(offsets[:, 1], offsets[:, 0])
+    half_fov = np.radians(cfg.fov_deg) / 2
+    los = _line_of_sight(world, offsets)  # (n_cells, n_offsets)
+    xs = np.arange(world.n_cells) % world.width
+    ys = np.arange(world.n_cells) // world.width
+
+    counts, cell_chunks, p_chunks = [], [], []
+    for cell in range(world.n_cells):
+        tx, ty = xs[cell] + offsets[:, 0], ys[cell] + offsets[:, 1]
+        visible = los[cell] & (tx >= 0) & (tx < world.width) & (ty >= 0) & (ty < world.height)
+        visible[visible] &= ~world.obstacles[ty[visible], tx[visible]]
+        for heading in range(4):
+            theta_diff = np.abs(np.angle(np.exp(1j * (bearing - heading * np.pi / 2))))
+            keep = visible & (theta_diff <= half_fov + 1e-9)
+            cell_chunks.append((ty[keep] * world.width + tx[keep]).astype(np.int64))
+            p_chunks.append(detection_probability(cfg, theta_diff[keep], dist[keep]))
+            counts.append(int(keep.sum()))
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return start, np.concatenate(cell_chunks), np.concatenate(p_chunks)
+
+
+def _line_of_sight(world: World, offsets: np.ndarray) -> np.ndarray:
+    """(n_cells, n_offsets) True where no obstacle lies strictly between the two cell centres."""
+    n_samples = int(np.abs(offsets).max()) * 4 + 1
+    t = np.linspace(0.0, 1.0, n_samples + 2)[1:-1]  # exclude both end cells
+    xs = np.arange(world.n_cells) % world.width
+    ys = np.arange(world.n_cells) // world.width
+    # sample points (n_offsets, n_samples) relative to the origin cell centre
+    px = np.rint(offsets[:, None, 0] * t[None, :]).astype(np.int64)
+    py = np.rint(offsets[:, None, 1] * t[None, :]).astype(np.int64)
+    padded = np.pad(world.obstacles, 1, constant_values=False)
+    sx = xs[:, None, None] + px[None] + 1
+    sy = ys[:, None, None] + py[None] + 1
+    sx = np.clip(sx, 0, world.width + 1)
+    sy = np.clip(sy, 0, world.height + 1)
+    end = (px == offsets[:, None, 0]) & (py == offsets[:, None, 1])
+    start = (px == 0) & (py == 0)
+    blocked = padded[sy, sx] & ~(end | start)[None]
+    return ~blocked.any(axis=2)
