@@ -1,0 +1,123 @@
+"""PO-UCT (Silver and Veness, 2010): UCB1 tree search from states sampled at the root belief,
+random rollouts, discounting, and the subtree reused across steps. Compiled in `_search`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..belief import Belief
+from ..config import PlannerConfig
+from ..domain import Action
+from ..observation import VisionObservation
+from . import _search
+from .base import PlanningModel, PlanStats
+
+_BATCH = 256  # simulations between clock checks under a time budget
+
+
+class TreeSearchPlanner:
+    """Shared machinery of PO-UCT and POMCP: the node arrays, budgets, statistics, tree reuse."""
+
+    keep_particles = False
+
+    def __init__(self, model: PlanningModel, cfg: PlannerConfig | None = None, particles_per_node: int = 32):
+        self.model = model
+        self.cfg = cfg or model.config.planner
+        self.stats = PlanStats()
+        self._rng = np.random.default_rng(self.cfg.seed)
+        v = self.cfg.max_nodes
+        self._meta = np.zeros(2, dtype=np.int64)
+        self._node_n = np.zeros(v, dtype=np.int64)
+        self._q_n = np.zeros((v, len(Action)), dtype=np.int64)
+        self._q_v = np.zeros((v, len(Action)))
+        self._q_child = np.full((v, len(Action)), -1, dtype=np.int64)
+        self._edge_obs = np.zeros(v, dtype=np.int64)
+        self._edge_node = np.zeros(v, dtype=np.int64)
+        self._edge_next = np.zeros(v, dtype=np.int64)
+        k = particles_per_node if self.keep_particles else 1
+        self._part = np.zeros((v if self.keep_particles else 1, k), dtype=np.int64)
+        self._part_n = np.zeros(v, dtype=np.int64)
+        self._root = -1
+
+    def reset(self) -> None:
+        """Forget the tree (a new episode, or the belief was replaced)."""
+        self._meta[:] = 0
+        self._root = -1
+
+    def _root_pool(self, belief: Belief) -> np.ndarray:
+        return np.empty(0, dtype=np.int64)
+
+    def plan(self, belief: Belief, pose: int) -> Action:
+        if self._root < 0 or self._meta[0] > 0.9 * self.cfg.max_nodes:
+            self.reset()
+            self._root = self._new_node()
+        probs = belief.probabilities().ravel()
+        cdf = np.cumsum(probs)
+        pool = self._root_pool(belief)
+        find_cell = self.model.best_cells_in_view(probs)
+        _search.seed(int(self._rng.integers(2**31)))
+        start = time.perf_counter()
+        sims, deepest = 0, 0
+        budget = self.cfg.time_budget_s
+        while True:
+            n = _BATCH if budget > 0 else self.cfg.num_sims
+            deepest = max(deepest, self._run(n, pose, cdf, pool, find_cell))
+            sims += n
+            if budget <= 0 or time.perf_counter() - start >= budget:
+                break
+        self._record(sims, deepest, time.perf_counter() - start)
+        return self._best_action()
+
+    def _run(self, n: int, pose: int, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray) -> int:
+        m, cfg = self.model, self.cfg
+        return int(_search.search(
+            n, self._root, pose, cdf, pool, find_cell,
+            m.next_pose, m.sensor.start, m.sensor.cells, m.sensor.p, m.rewards,
+            m.config.reward.gamma, cfg.exploration, cfg.max_depth,
+            self._meta, self._node_n, self._q_n, self._q_v, self._q_child,
+            self._edge_obs, self._edge_node, self._edge_next, self._part, self._part_n,
+            self.keep_particles,
+        ))
+
+    def _new_node(self) -> int:
+        return int(_search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n))
+
+    def _best_action(self) -> Action:
+        visits = self._q_n[self._root]
+        values = np.where(visits > 0, self._q_v[self._root], -np.inf)
+        return Action(int(np.argmax(values)))
+
+    def _record(self, sims: int, deepest: int, seconds: float) -> None:
+        r = self._root
+        self.stats = PlanStats(
+            simulations=sims,
+            depth=deepest,
+            seconds=seconds,
+            nodes=int(self._meta[0]),
+            action_values={a.name: float(self._q_v[r, a]) for a in Action if self._q_n[r, a] > 0},
+            action_visits={a.name: int(self._q_n[r, a]) for a in Action},
+        )
+
+    def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
+        """Move the root to the child of (action, observation), or drop the tree if there is none."""
+        if self._root < 0 or action == Action.FIND:
+            self._root = -1
+            return
+        obs = self.tree_observation(observation, belief)
+        self._root = int(_search.child_of(self._root, int(action), obs, self._q_child,
+                                          self._edge_obs, self._edge_node, self._edge_next))
+
+    @staticmethod
+    def tree_observation(observation: VisionObservation | None, belief: Belief) -> int:
+        """The tree's view of a real observation: the detected cell with most belief, or -1."""
+        if observation is None or not observation.detections:
+            return -1
+        probs = belief.probabilities().ravel()
+        return max(observation.detections, key=lambda c: probs[c])
+
+
+class POUCT(TreeSearchPlanner):
+    """PO-UCT: root states drawn from the belief's probability map (histogram or particles)."""
