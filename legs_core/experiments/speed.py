@@ -1,0 +1,147 @@
+"""`legs bench speed`: PO-UCT simulations per second and belief-update time, against pomdp_py.
+
+For each grid size the scene has one target, three identical distractors and 10% obstacles.
+PO-UCT runs at depth 10 from a uniform belief on one core, after a warm-up that compiles it.
+The belief update is timed two ways: the histogram update alone given a fused map, and the whole
+step with all three modalities (vision from a LOOK, gesture cone, language kappa, Eq. 1 fusion,
+Eq. 3 update). With pomdp-py installed (the `bench` extra), its Cython POUCT runs in the same
+process on its own multi-object-search domain at the same size and depth, for the ratio.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..belief import HistogramBelief, uniform_prior
+from ..config import LegsConfig
+from ..domain import Action, pack_pose
+from ..observation import cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
+from ..planning import POUCT, PlanningModel
+from ..sim.scenarios import random_scene
+
+SIZES = (10, 20, 50)
+DEPTH = 10
+
+
+@dataclass
+class SpeedRow:
+    size: str
+    pouct_sims_per_s: float
+    update_us: float  # histogram update given the fused map, median
+    update_all_modalities_us: float  # likelihoods of all three modalities + fusion + update, median
+    pomdp_py_sims_per_s: float | None
+    ratio: float | None
+
+
+def pouct_rate(model: PlanningModel, sims: int) -> float:
+    cfg = model.config.planner
+    planner = POUCT(model, cfg.__class__(num_sims=sims, max_depth=DEPTH, max_nodes=sims + 10,
+                                         exploration=cfg.exploration))
+    belief = HistogramBelief(uniform_prior(~model.world.obstacles))
+    pose = pack_pose(model.world, model.world.robot)
+    planner.plan(belief, pose)  # warm-up: compiles on first use
+    planner.reset()
+    planner.plan(belief, pose)
+    return planner.stats.simulations / planner.stats.seconds
+
+
+def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, float]:
+    """Median microseconds of (update alone, full three-modality step)."""
+    world, cfg = model.world, model.config
+    rng = np.random.default_rng(0)
+    points = cell_points(world)
+    wrist = np.array([world.width / 2, 0.5, 1.2]) * [world.cell_size, world.cell_size, 1.0]
+    cone = gesture_cone(wrist, {"eye": np.array([0.2, 1.0, -0.3]), "shoulder": np.array([0.25, 1.0, -0.35]),
+                                "elbow": np.array([0.3, 1.0, -0.4])}, cfg.gesture)
+    kappa = kappa_map(world.shape, {world.cell_index(*o.cell): 0.9 for o in world.objects}, cfg.language)
+    objects = np.array([world.cell_index(*o.cell) for o in world.objects])
+    pose = pack_pose(world, world.robot)
+    looks = [model.sensor.sample(pose, objects, rng) for _ in range(16)]
+    belief = HistogramBelief(uniform_prior(~world.obstacles))
+    fused = fuse(cfg.fusion, vision=model.sensor.loglik(looks[0]))
+    alone, full = [], []
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        belief.update(Action.LOOK, fused * 1e-3)
+        t1 = time.perf_counter()
+        loglik = fuse(
+            cfg.fusion,
+            vision=model.sensor.loglik(looks[i % len(looks)]),
+            gesture=gesture_loglik(cone, points, world.shape),
+            language=language_loglik(kappa, cfg.language),
+        )
+        belief.update(Action.LOOK, loglik * 1e-3)
+        t2 = time.perf_counter()
+        alone.append(t1 - t0)
+        full.append(t2 - t1)
+    return statistics.median(alone) * 1e6, statistics.median(full) * 1e6
+
+
+def pomdp_py_rate(size: int, sims: int, seed: int = 0) -> float | None:
+    """pomdp_py's POUCT on its own MOS domain (one target, 90-degree fan), or None if absent."""
+    try:
+        import pomdp_py
+        from pomdp_py.problems.multi_object_search.example_worlds import random_world
+        from pomdp_py.problems.multi_object_search.problem import MosOOPOMDP
+    except ImportError:
+        return None
+    import random
+
+    random.seed(seed)
+    world, robot_char = random_world(size, size, 1, int(0.1 * size * size))
+    sensor = "laser fov=90 min_range=1 max_range=4 angle_increment=0.5"
+    problem = MosOOPOMDP(robot_char, grid_map=world, sensors={robot_char: sensor}, sigma=0.01, epsilon=1.0,
+                         belief_rep="histogram", prior="uniform", agent_has_map=True)
+    planner = pomdp_py.POUCT(max_depth=DEPTH, discount_factor=0.95, num_sims=sims, exploration_const=1000,
+                             rollout_policy=problem.agent.policy_model)
+    start = time.perf_counter()
+    planner.plan(problem.agent)
+    return sims / (time.perf_counter() - start)
+
+
+def run(sizes: tuple[int, ...] = SIZES, sims: int = 100_000, ref_sims: int = 2000,
+        compare: bool = True) -> dict[str, Any]:
+    config = LegsConfig()
+    rows = []
+    for size in sizes:
+        world = random_scene(size, size, np.random.default_rng(size))
+        model = PlanningModel.build(world, config)
+        rate = pouct_rate(model, sims)
+        alone, full = update_times(model)
+        ref = pomdp_py_rate(size, ref_sims) if compare else None
+        rows.append(SpeedRow(f"{size}x{size}", rate, alone, full, ref, rate / ref if ref else None))
+        print(f"  {size}x{size}: PO-UCT {rate:,.0f} sims/s, update {alone:.1f} us "
+              f"(all modalities {full:.1f} us)" + (f", pomdp_py {ref:,.0f} sims/s, x{rate / ref:,.0f}" if ref else ""),
+              file=sys.stderr)
+    return {"depth": DEPTH, "sims": sims, "rows": [asdict(r) for r in rows], "config": config.to_dict()}
+
+
+def main(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="legs bench speed", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
+    parser.add_argument("--sims", type=int, default=100_000, help="PO-UCT simulations per measurement")
+    parser.add_argument("--ref-sims", type=int, default=2000, help="pomdp_py simulations per measurement")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--no-compare", action="store_true", help="skip pomdp_py even when installed")
+    args = parser.parse_args(argv)
+    result = run(tuple(args.sizes), args.sims, args.ref_sims, not args.no_compare)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{'grid':>6} {'PO-UCT sims/s':>14} {'update us':>10} {'3-modal us':>11} {'pomdp_py/s':>11} {'ratio':>7}")
+        for r in result["rows"]:
+            ref = f"{r['pomdp_py_sims_per_s']:,.0f}" if r["pomdp_py_sims_per_s"] else "-"
+            ratio = f"{r['ratio']:,.0f}x" if r["ratio"] else "-"
+            print(f"{r['size']:>6} {r['pouct_sims_per_s']:>14,.0f} {r['update_us']:>10.1f} "
+                  f"{r['update_all_modalities_us']:>11.1f} {ref:>11} {ratio:>7}")
+        print("config:", json.dumps(result["config"]))
+    return 0
