@@ -1,0 +1,161 @@
+"""The one Robot interface the session loop drives, its value types and its errors.
+
+Frames. The map frame is the grid world's: x along columns, y along rows, z up, metres; cell
+(i, j) has its centre at ((i + 0.5) * cell_size, (j + 0.5) * cell_size) and heading h points at
+yaw h * 90 degrees (0 = +x, 1 = +y). A camera pose `map_T_camera` is a 4x4 homogeneous transform
+from the camera's optical frame (OpenCV convention: z forward, x right, y down) to the map frame.
+
+Threads. Every method may block (a real robot answers over the network): callers on an event
+loop run them in worker threads (`asyncio.to_thread`). `stop()` is safe to call from any thread
+at any time, also while `execute()` is running on another thread; it always goes through first.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from legs_core.domain import Action
+from legs_core.world import Pose
+
+
+class RobotError(Exception):
+    """Something went wrong talking to or commanding the robot."""
+
+
+class RobotDisconnected(RobotError):
+    """The robot does not answer (network down, service stalled, not connected yet)."""
+
+
+class LeaseLost(RobotError):
+    """Another client holds the robot's lease; we may not command motion."""
+
+
+class EstopTripped(RobotError):
+    """An emergency stop cut (or holds off) the motors."""
+
+
+class BridgeState(enum.StrEnum):
+    """Where the bridge stands. Motion is only commanded in READY."""
+
+    DISCONNECTED = "disconnected"  # before connect() or after close()
+    READY = "ready"
+    PAUSED = "paused"  # a fault or the operator stopped it; only resume() leaves this state
+
+
+@dataclass(frozen=True)
+class MapPose:
+    """The robot's pose in the map frame: the grid pose and the metric pose it was snapped from."""
+
+    grid: Pose
+    x: float
+    y: float
+    yaw: float  # radians, 0 = +x, counter-clockwise
+
+
+@dataclass(frozen=True)
+class PrimitiveResult:
+    """How one motion primitive ended. `ok` is False when it failed or was stopped."""
+
+    action: Action
+    ok: bool
+    reason: str = ""
+    pose: MapPose | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class CameraFrame:
+    """One image: RGB uint8 (H, W, 3), pinhole intrinsics K (3x3) and the camera pose in the map."""
+
+    source: str
+    image: np.ndarray
+    intrinsics: np.ndarray
+    map_T_camera: np.ndarray
+    timestamp: float  # seconds, local clock
+
+
+@dataclass(frozen=True)
+class Detection:
+    """An object the robot itself recognised in a frame (only robots that do so report these)."""
+
+    source: str
+    label: str
+    bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 in pixels, exclusive end
+    score: float = 1.0
+    object_id: str | None = None
+
+
+@dataclass(frozen=True)
+class LookResult:
+    frames: tuple[CameraFrame, ...]
+    detections: tuple[Detection, ...] = ()
+
+
+@dataclass(frozen=True)
+class RobotHealth:
+    """What the dashboard shows about the robot. `battery` is a percentage where the robot tells."""
+
+    state: BridgeState
+    connected: bool
+    has_lease: bool
+    estopped: bool
+    powered: bool
+    battery: float | None = None
+    last_error: str | None = None
+    pause_reason: str | None = None
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+StateListener = Callable[[BridgeState, str | None], None]
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """What the session loop needs from a robot, simulated or real."""
+
+    def connect(self) -> None:
+        """Bring the robot up (for a real robot: authenticate, lease, power on, stand)."""
+
+    def close(self) -> None:
+        """Stop, sit, power off and release everything; idempotent."""
+
+    @property
+    def state(self) -> BridgeState: ...
+
+    def pose(self) -> MapPose:
+        """The robot's pose in the map frame, now."""
+
+    def submit(self, primitive: Action) -> Future[PrimitiveResult]:
+        """Queue a primitive; the future resolves when it has finished, failed or was stopped."""
+
+    def execute(self, primitive: Action) -> PrimitiveResult:
+        """Run one primitive and return when it is done or failed (`submit(...).result()`)."""
+
+    def look(self) -> LookResult:
+        """Camera frames (and the robot's own detections, if any) from where the robot stands."""
+
+    def stand(self) -> None: ...
+
+    def sit(self) -> None: ...
+
+    def stop(self) -> None:
+        """Stop motion now, ahead of anything queued; cancels queued primitives."""
+
+    def pause(self, reason: str) -> None:
+        """Stop and enter PAUSED (e.g. the operator's websocket went away)."""
+
+    def resume(self) -> None:
+        """Leave PAUSED once the fault is gone; only the operator should call this."""
+
+    def heartbeat(self) -> None:
+        """The operator is still there; without one for too long the robot pauses."""
+
+    def health(self) -> RobotHealth: ...
+
+    def add_listener(self, listener: StateListener) -> None:
+        """Call `listener(state, reason)` on every state change (from a bridge thread)."""

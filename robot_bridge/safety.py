@@ -1,0 +1,285 @@
+"""Safety shared by every robot: a command queue that STOP jumps, a watchdog and the PAUSED state.
+
+- Primitives run one at a time on the queue's own thread. `stop()` does not queue: it fails every
+  queued primitive, signals the running one to abort and sends the robot's stop at once from the
+  caller's thread, so that it goes ahead of everything.
+- The watchdog thread checks, every `watchdog_period` seconds, the operator heartbeat (when one is
+  required) and the robot's own faults (`_check_faults`: lost connection, lost lease, estop).
+  A fault stops motion and enters PAUSED; listeners (the server) hear of every state change.
+- Only `resume()` leaves PAUSED, and only once the fault is gone: the bridge never resumes motion
+  by itself, even after it has reconnected.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass
+
+from legs_core.domain import Action
+
+from .base import BridgeState, PrimitiveResult, RobotError, RobotHealth, StateListener
+
+_LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SafetySettings:
+    """Watchdog timing. `heartbeat_timeout=None` means no operator heartbeat is required."""
+
+    heartbeat_timeout: float | None = None
+    watchdog_period: float = 0.1
+
+
+@dataclass(frozen=True)
+class HardwareStatus:
+    """The robot-specific part of RobotHealth."""
+
+    connected: bool
+    has_lease: bool
+    estopped: bool
+    powered: bool
+    battery: float | None = None
+
+
+PrimitiveRunner = Callable[[Action, threading.Event], PrimitiveResult]
+
+
+class CommandQueue:
+    """Runs submitted primitives in order on one worker thread; `cancel_all` preempts them."""
+
+    def __init__(self, run: PrimitiveRunner, name: str = "robot-commands") -> None:
+        self._run = run
+        self._cond = threading.Condition()
+        self._pending: deque[tuple[Action, Future[PrimitiveResult]]] = deque()
+        self._running_cancel: threading.Event | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._work, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, action: Action) -> Future[PrimitiveResult]:
+        future: Future[PrimitiveResult] = Future()
+        with self._cond:
+            if self._closed:
+                future.set_result(PrimitiveResult(action, False, "robot closed"))
+                return future
+            self._pending.append((action, future))
+            self._cond.notify()
+        return future
+
+    def cancel_all(self, reason: str) -> None:
+        """Fail every queued primitive with `reason` and tell the running one to abort."""
+        with self._cond:
+            pending, self._pending = list(self._pending), deque()
+            if self._running_cancel is not None:
+                self._running_cancel.set()
+        for action, future in pending:
+            future.set_result(PrimitiveResult(action, False, reason))
+
+    def close(self) -> None:
+        self.cancel_all("robot closed")
+        with self._cond:
+            self._closed = True
+            self._cond.notify()
+        self._thread.join(timeout=5)
+
+    def _work(self) -> None:
+        while True:
+            with self._cond:
+                while not self._pending and not self._closed:
+                    self._cond.wait()
+                if self._closed:
+                    return
+                action, future = self._pending.popleft()
+                cancel = self._running_cancel = threading.Event()
+            try:
+                result = self._run(action, cancel)
+            except Exception as exc:  # a bug in a runner must not kill the queue
+                _LOG.exception("primitive %s crashed", action.name)
+                result = PrimitiveResult(action, False, f"internal error: {exc}")
+            with self._cond:
+                self._running_cancel = None
+            future.set_result(result)
+
+
+class SupervisedRobot(ABC):
+    """Robot behaviour common to all robots: queue, STOP, watchdog, PAUSED, listeners.
+
+    Subclasses implement the hooks `_run_primitive`, `_send_stop`, `_check_faults`,
+    `_clear_faults` and `_hardware_status`, and call `_start_supervision()` at the end of
+    connect() and `_stop_supervision()` at the start of close().
+    """
+
+    def __init__(self, safety: SafetySettings | None = None) -> None:
+        self._safety = safety or SafetySettings()
+        self._lock = threading.RLock()
+        self._state = BridgeState.DISCONNECTED
+        self._pause_reason: str | None = None
+        self._last_error: str | None = None
+        self._listeners: list[StateListener] = []
+        self._last_heartbeat = time.monotonic()
+        self._queue: CommandQueue | None = None
+        self._watchdog: threading.Thread | None = None
+        self._closing = threading.Event()
+
+    # --- hooks -----------------------------------------------------------------------------
+    @abstractmethod
+    def _run_primitive(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
+        """Carry out one primitive; abort soon after `cancel` is set. Raise RobotError on faults."""
+
+    @abstractmethod
+    def _send_stop(self) -> None:
+        """Tell the robot to stop moving now."""
+
+    @abstractmethod
+    def _check_faults(self) -> str | None:
+        """Called by the watchdog: the reason motion is unsafe now, or None."""
+
+    @abstractmethod
+    def _clear_faults(self) -> None:
+        """Called by resume(): try to undo what paused us (reacquire the lease, power on...)."""
+
+    @abstractmethod
+    def _hardware_status(self) -> HardwareStatus: ...
+
+    # --- the Robot interface ---------------------------------------------------------------
+    @property
+    def state(self) -> BridgeState:
+        return self._state
+
+    def submit(self, primitive: Action) -> Future[PrimitiveResult]:
+        if self._queue is None:
+            future: Future[PrimitiveResult] = Future()
+            future.set_result(PrimitiveResult(primitive, False, "not connected"))
+            return future
+        return self._queue.submit(Action(primitive))
+
+    def execute(self, primitive: Action) -> PrimitiveResult:
+        return self.submit(primitive).result()
+
+    def stop(self) -> None:
+        """Operator STOP: abort everything, stop the robot and pause until resume()."""
+        self.pause("stopped by the operator")
+
+    def pause(self, reason: str) -> None:
+        """Enter PAUSED (first reason wins), cancel all motion and send the robot's stop."""
+        changed = False
+        with self._lock:
+            if self._state is BridgeState.READY:
+                self._state, self._pause_reason, changed = BridgeState.PAUSED, reason, True
+        if self._queue is not None:
+            self._queue.cancel_all(f"paused: {reason}")
+        self._try_stop()
+        if changed:
+            _LOG.warning("robot paused: %s", reason)
+            self._notify()
+
+    def resume(self) -> None:
+        """Leave PAUSED once the fault is gone. Raises RobotError (staying PAUSED) otherwise."""
+        with self._lock:
+            if self._state is not BridgeState.PAUSED:
+                if self._state is BridgeState.DISCONNECTED:
+                    raise RobotError("cannot resume: not connected")
+                return
+            try:
+                self._clear_faults()
+                reason = self._check_faults()
+            except RobotError as exc:
+                self._last_error = str(exc)
+                raise
+            if reason is not None:
+                self._last_error = reason
+                raise RobotError(f"cannot resume: {reason}")
+            self._last_heartbeat = time.monotonic()
+            self._state, self._pause_reason = BridgeState.READY, None
+        self._notify()
+
+    def heartbeat(self) -> None:
+        self._last_heartbeat = time.monotonic()
+
+    def health(self) -> RobotHealth:
+        hw = self._hardware_status()
+        return RobotHealth(self._state, hw.connected, hw.has_lease, hw.estopped, hw.powered, hw.battery,
+                           self._last_error, self._pause_reason)
+
+    def add_listener(self, listener: StateListener) -> None:
+        self._listeners.append(listener)
+
+    # --- for subclasses --------------------------------------------------------------------
+    def _start_supervision(self) -> None:
+        """Enter READY and start the queue and the watchdog."""
+        self._closing.clear()
+        self._last_heartbeat = time.monotonic()
+        self._queue = CommandQueue(self._run_guarded)
+        self._watchdog = threading.Thread(target=self._watch, name="robot-watchdog", daemon=True)
+        with self._lock:
+            self._state, self._pause_reason = BridgeState.READY, None
+        self._watchdog.start()
+        self._notify()
+
+    def _stop_supervision(self) -> None:
+        """Cancel all motion, stop the watchdog and the queue, enter DISCONNECTED."""
+        self._closing.set()
+        if self._queue is not None:
+            self._queue.close()
+            self._queue = None
+        if self._watchdog is not None and self._watchdog is not threading.current_thread():
+            self._watchdog.join(timeout=5)
+        self._watchdog = None
+        with self._lock:
+            changed = self._state is not BridgeState.DISCONNECTED
+            self._state = BridgeState.DISCONNECTED
+        if changed:
+            self._notify()
+
+    def _record_error(self, message: str) -> None:
+        self._last_error = message
+
+    # --- internals -------------------------------------------------------------------------
+    def _run_guarded(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
+        if self._state is not BridgeState.READY:
+            return PrimitiveResult(action, False, f"paused: {self._pause_reason or self._state.value}")
+        try:
+            return self._run_primitive(action, cancel)
+        except RobotError as exc:
+            self._last_error = str(exc)
+            self.pause(str(exc))
+            return PrimitiveResult(action, False, str(exc))
+
+    def _try_stop(self) -> None:
+        try:
+            self._send_stop()
+        except Exception as exc:  # best effort: the robot also stops by itself (short end times)
+            self._last_error = f"stop failed: {exc}"
+            _LOG.warning("stop failed: %s", exc)
+
+    def _heartbeat_fault(self) -> str | None:
+        timeout = self._safety.heartbeat_timeout
+        if timeout is None or time.monotonic() - self._last_heartbeat <= timeout:
+            return None
+        return f"no operator heartbeat for {timeout:g} s"
+
+    def _watch(self) -> None:
+        while not self._closing.wait(self._safety.watchdog_period):
+            try:
+                reason = self._check_faults()
+            except Exception as exc:  # the watchdog itself must survive anything
+                reason = f"fault check failed: {exc}"
+            if self._state is BridgeState.READY:
+                reason = reason or self._heartbeat_fault()
+                if reason is not None:
+                    self._last_error = reason
+                    self.pause(reason)
+
+    def _notify(self) -> None:
+        state, reason = self._state, self._pause_reason
+        for listener in list(self._listeners):
+            try:
+                listener(state, reason)
+            except Exception:
+                _LOG.exception("robot state listener failed")
