@@ -77,11 +77,10 @@ class RewardConfig:
 
 @dataclass(frozen=True)
 class BeliefConfig:
-    """Particle belief: resample below an effective sample size, reinvigorate a fraction."""
+    """Particle belief: N particles, a fraction redrawn uniformly at every update."""
 
     n_particles: int = 2000
-    resample_ess: float = 0.5  # resample when ESS < resample_ess * N
-    reinvigorate: float = 0.05  # fraction of particles redrawn uniformly after resampling
+    reinvigorate: float = 0.05
 
 
 @dataclass(frozen=True)

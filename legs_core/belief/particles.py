@@ -1,11 +1,12 @@
 """A weighted particle belief over target cells that does not collapse.
 
 Each particle is a cell index with a log-weight. An update reweights particles by the fused
-log-likelihood at their cells (Eq. 3). When the effective sample size drops below a fraction of N,
-particles are resampled (systematic) and a fraction is reinvigorated: redrawn uniformly over free
-cells. Reinvigoration is what keeps a target that all particles left recoverable, the failure
-behind the paper's particle results; it stays unbiased because every particle is then
-importance-weighted against the mixture it was drawn from,
+log-likelihood at their cells (Eq. 3), resamples them (systematic) and reinvigorates a fraction m:
+redrawn uniformly over free cells. Reinvigoration at every step keeps a target that all particles
+left recoverable, even when the evidence against the cell they sit on lowers all their weights
+alike (which an effective-sample-size trigger never notices): that collapse is the failure behind
+the paper's particle results. It stays unbiased because every particle is then importance-weighted
+against the mixture it was drawn from,
     w(c) ~ pi(c) / (n(c) / N + m * u(c)),
 with pi the unnormalised posterior (prior times all likelihoods so far, accumulated per cell) and
 n(c) the number of resampled particles kept at c.
@@ -41,15 +42,14 @@ class ParticleBelief:
         return float(1.0 / np.sum(w**2))
 
     def update(self, action: Action, loglik: np.ndarray) -> None:
-        """Reweight by Z(o | s_o); resample and reinvigorate when the weights degenerate."""
+        """Reweight by Z(o | s_o), then resample and reinvigorate."""
         flat = loglik.ravel()
         log_w = self.log_w + flat[self.cells]
         if not np.isfinite(log_w.max()):
             raise ValueError("observation rules out every particle; belief left unchanged")
         self.log_w = log_w - log_w.max()
         self._log_posterior = self._log_posterior + flat
-        if self.effective_sample_size() < self.cfg.resample_ess * self.cells.size:
-            self._resample()
+        self._resample()
 
     def _resample(self) -> None:
         n = self.cells.size

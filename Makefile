@@ -1,0 +1,34 @@
+# Setup and the two everyday commands: `make run` (the dashboard on the simulated robot) and
+# `make test`. Every target installs what it needs into .venv first.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+# torch first, pinned: an unpinned torch pulls a CUDA build of several GB (see docs in README)
+TORCH := torch==2.13.0
+
+.PHONY: setup run test test-slow lint bench
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet $(TORCH)
+	$(PIP) install --quiet -e '.[all,dev]'
+	touch $@
+
+run: setup
+	$(VENV)/bin/legs serve
+
+test: setup
+	$(PY) -m pytest
+
+test-slow: setup
+	$(PY) -m pytest -m slow
+
+lint: setup
+	$(VENV)/bin/ruff check legs_core tests
+	$(VENV)/bin/mypy legs_core
+
+bench: setup
+	$(VENV)/bin/legs bench speed

@@ -1,0 +1,116 @@
+import numpy as np
+import pytest
+
+from legs_core.belief import HistogramBelief, ParticleBelief, uniform_prior
+from legs_core.config import LegsConfig
+from legs_core.domain import Action, pack_pose
+from legs_core.observation import VisionObservation
+from legs_core.planning import POMCP, POUCT, BeliefHeuristic, Greedy, PlanningModel
+from legs_core.world import Pose
+from tests.conftest import corridor
+
+TREE_PLANNERS = [(POUCT, "histogram"), (POUCT, "particles"), (POMCP, "particles")]
+
+
+def room(robot=(2, 2, 0)):
+    return corridor(width=5, height=5, robot=robot)
+
+
+def point_belief(world, cell: tuple[int, int], kind: str, config: LegsConfig):
+    prior = np.zeros(world.shape)
+    prior[cell[1], cell[0]] = 1.0
+    if kind == "histogram":
+        return HistogramBelief(prior)
+    return ParticleBelief(prior, config.belief, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+def test_tree_planners_find_a_known_target_in_view(planner_cls, kind, config) -> None:
+    world = room()
+    model = PlanningModel.build(world, config)
+    belief = point_belief(world, (4, 2), kind, config)  # two cells ahead, in the fan
+    planner = planner_cls(model)
+    assert planner.plan(belief, pack_pose(world, world.robot)) == Action.FIND
+    assert planner.stats.simulations == config.planner.num_sims
+    assert sum(planner.stats.action_visits.values()) == config.planner.num_sims
+    assert planner.stats.action_values["FIND"] == pytest.approx(config.reward.find_correct)
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+def test_tree_planners_turn_toward_a_target_behind(planner_cls, kind, config) -> None:
+    world = room()
+    model = PlanningModel.build(world, config)
+    belief = point_belief(world, (0, 2), kind, config)  # directly behind the robot
+    planner = planner_cls(model)
+    assert planner.plan(belief, pack_pose(world, world.robot)) in (Action.TURN_LEFT, Action.TURN_RIGHT)
+    assert planner.stats.depth >= 3  # turn, turn, find at least
+    assert planner.stats.action_values["FIND"] == pytest.approx(config.reward.find_wrong)
+
+
+def test_heuristic_turns_toward_and_then_finds_a_target_behind(config) -> None:
+    world = room()
+    model = PlanningModel.build(world, config)
+    belief = point_belief(world, (0, 2), "histogram", config)
+    planner = BeliefHeuristic(model)
+    pose = pack_pose(world, world.robot)
+    actions = []
+    for _ in range(4):
+        action = planner.plan(belief, pose)
+        actions.append(action)
+        if action.is_move:
+            pose = int(model.next_pose[pose, action])
+        if action == Action.FIND:
+            break
+    assert actions[0] in (Action.TURN_LEFT, Action.TURN_RIGHT) and actions[1] == actions[0]
+    assert actions[2] == Action.FIND
+    assert model.find_target(belief.probabilities(), pose) == world.cell_index(0, 2)
+
+
+def test_heuristic_looks_when_the_best_cell_is_in_view_but_uncertain(config) -> None:
+    world = room()
+    model = PlanningModel.build(world, config)
+    prior = uniform_prior(~world.obstacles)
+    prior[2, 4] *= 5  # the most likely cell, in view, but well under the find threshold
+    assert BeliefHeuristic(model).plan(HistogramBelief(prior), pack_pose(world, world.robot)) == Action.LOOK
+
+
+def test_greedy_finds_right_after_seeing_anything(config) -> None:
+    world = room()
+    model = PlanningModel.build(world, config)
+    belief = HistogramBelief(uniform_prior(~world.obstacles))
+    pose = pack_pose(world, world.robot)
+    greedy = Greedy(model)
+    assert greedy.plan(belief, pose) == Action.LOOK
+    greedy.update(Action.LOOK, VisionObservation(pose, frozenset({world.cell_index(3, 2)})), belief)
+    assert greedy.plan(belief, pose) == Action.FIND
+    greedy.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
+    assert greedy.plan(belief, pose) == Action.LOOK
+
+
+def test_pouct_reuses_its_subtree_and_honours_a_time_budget(config) -> None:
+    world = corridor(width=8, height=8, robot=(0, 0, 0))
+    cfg = config.replace(planner={"num_sims": 3000})
+    model = PlanningModel.build(world, cfg)
+    belief = HistogramBelief(uniform_prior(~world.obstacles))
+    planner = POUCT(model)
+    pose = pack_pose(world, Pose(0, 0, 0))
+    planner.plan(belief, pose)
+    planner.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
+    reused = planner._node_n[planner._root]
+    assert reused > 0  # the child (LOOK, nothing seen) kept the visits of the last search
+    timed = POUCT(model, cfg.planner.__class__(time_budget_s=0.05))
+    timed.plan(belief, pose)
+    assert 0.05 <= timed.stats.seconds < 1.0 and timed.stats.simulations > 256
+
+
+def test_seeded_planning_is_reproducible(config) -> None:
+    world = corridor(width=8, height=8, robot=(0, 0, 0))
+    model = PlanningModel.build(world, config)
+    belief = HistogramBelief(uniform_prior(~world.obstacles))
+    pose = pack_pose(world, world.robot)
+    runs = []
+    for _ in range(2):
+        planner = POUCT(model)
+        planner.plan(belief, pose)
+        runs.append(planner.stats.action_visits)
+    assert runs[0] == runs[1]
