@@ -40,8 +40,10 @@ def _scene(argv: list[str]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.action == "check":
-        print(f"ok: {world.name}, {world.width}x{world.height} cells of {world.cell_size} m, "
-              f"{int(world.obstacles.sum())} obstacles, {len(world.objects)} objects")
+        print(
+            f"ok: {world.name}, {world.width}x{world.height} cells of {world.cell_size} m, "
+            f"{int(world.obstacles.sum())} obstacles, {len(world.objects)} objects"
+        )
     else:
         print(json.dumps(world.to_dict(), indent=2))
     return 0
@@ -53,8 +55,11 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {"bench": _bench, "scene": _sc
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
-        print(f"usage: legs {{{','.join(COMMANDS)}}} ...\n\nLEGS-POMDP: language- and gesture-guided "
-              "object search.", file=sys.stderr)
+        print(
+            f"usage: legs {{{','.join(COMMANDS)}}} ...\n\nLEGS-POMDP: language- and gesture-guided "
+            "object search.",
+            file=sys.stderr,
+        )
         return 0 if argv and argv[0] in ("-h", "--help") else 2
     return COMMANDS[argv[0]](argv[1:])
 

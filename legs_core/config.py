@@ -137,4 +137,3 @@ class LegsConfig:
     @classmethod
     def load(cls, path: str | Path) -> LegsConfig:
         return cls.from_dict(yaml.safe_load(Path(path).read_text()) or {})
-

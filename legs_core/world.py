@@ -180,8 +180,11 @@ class World:
 
 def example_scenes() -> list[str]:
     """Names of the scenes that ship in the package (legs_core/scenes/*.yaml)."""
-    return sorted(p.name.removesuffix(".yaml") for p in resources.files("legs_core.scenes").iterdir()
-                  if p.name.endswith(".yaml"))
+    return sorted(
+        p.name.removesuffix(".yaml")
+        for p in resources.files("legs_core.scenes").iterdir()
+        if p.name.endswith(".yaml")
+    )
 
 
 def load_scene(name_or_path: str | Path) -> World:
@@ -190,7 +193,9 @@ def load_scene(name_or_path: str | Path) -> World:
     if path.suffix in (".yaml", ".yml", ".json") or path.exists():
         return World.load(path)
     if str(name_or_path) not in example_scenes():
-        raise SceneError(f"unknown scene {str(name_or_path)!r}: not a file, and not one of {example_scenes()}")
+        raise SceneError(
+            f"unknown scene {str(name_or_path)!r}: not a file, and not one of {example_scenes()}"
+        )
     with resources.as_file(resources.files("legs_core.scenes") / f"{name_or_path}.yaml") as p:
         return World.load(p)
 

@@ -6,22 +6,45 @@ import pytest
 from legs_core.belief import HistogramBelief, ParticleBelief, entropy, max_belief, uniform_prior
 from legs_core.config import BeliefConfig, LegsConfig
 from legs_core.domain import Action, pack_pose
-from legs_core.observation import FanSensor, cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, \
-    language_loglik
+from legs_core.observation import (
+    FanSensor,
+    cell_points,
+    fuse,
+    gesture_cone,
+    gesture_loglik,
+    kappa_map,
+    language_loglik,
+)
 from legs_core.world import Pose
 from tests.conftest import corridor
 
 
-def observation_sequence(world, cfg: LegsConfig, rng: np.random.Generator, n_looks: int = 6) -> list[np.ndarray]:
+def observation_sequence(
+    world, cfg: LegsConfig, rng: np.random.Generator, n_looks: int = 6
+) -> list[np.ndarray]:
     """Fused log-likelihood maps of a gesture, an utterance and a few looks, as a session sees them."""
     sensor = FanSensor(world, cfg.vision)
     points = cell_points(world)
-    cone = gesture_cone(np.array([0.5, 0.5, 1.4]), {"eye": np.array([1.0, 0.9, -0.5]),
-                        "shoulder": np.array([1.0, 1.0, -0.6]), "elbow": np.array([1.0, 1.1, -0.7])}, cfg.gesture)
+    cone = gesture_cone(
+        np.array([0.5, 0.5, 1.4]),
+        {
+            "eye": np.array([1.0, 0.9, -0.5]),
+            "shoulder": np.array([1.0, 1.0, -0.6]),
+            "elbow": np.array([1.0, 1.1, -0.7]),
+        },
+        cfg.gesture,
+    )
     objects = np.array([world.cell_index(*o.cell) for o in world.objects])
-    kappa = kappa_map(world.shape, {int(c): k for c, k in zip(objects, (0.9, 0.3, 0.8), strict=False)}, cfg.language)
-    maps = [fuse(cfg.fusion, gesture=gesture_loglik(cone, points, world.shape),
-                 language=language_loglik(kappa, cfg.language))]
+    kappa = kappa_map(
+        world.shape, {int(c): k for c, k in zip(objects, (0.9, 0.3, 0.8), strict=False)}, cfg.language
+    )
+    maps = [
+        fuse(
+            cfg.fusion,
+            gesture=gesture_loglik(cone, points, world.shape),
+            language=language_loglik(kappa, cfg.language),
+        )
+    ]
     for i in range(n_looks):
         pose = pack_pose(world, Pose(1 + i % 3, 1 + i % 2, i % 4))
         maps.append(fuse(cfg.fusion, vision=sensor.loglik(sensor.sample(pose, objects, rng))))
@@ -29,7 +52,9 @@ def observation_sequence(world, cfg: LegsConfig, rng: np.random.Generator, n_loo
 
 
 def scene():
-    objects = tuple({"id": f"o{i}", "cell": list(c), "category": "cup"} for i, c in enumerate([(4, 4), (1, 3), (3, 1)]))
+    objects = tuple(
+        {"id": f"o{i}", "cell": list(c), "category": "cup"} for i, c in enumerate([(4, 4), (1, 3), (3, 1)])
+    )
     return corridor(width=6, height=5, obstacles=((2, 2),), objects=objects, robot=(0, 0, 0))
 
 

@@ -20,13 +20,24 @@ from legs_core.observation import (
 from legs_core.world import Pose
 from tests.conftest import corridor
 
-VISION = VisionConfig(fov_deg=90, max_range=4.0, r0=2.0, sigma_theta_deg=30, sigma_r=1.5, p_max=0.9,
-                      false_positive=0.02, object_density=0.1)
+VISION = VisionConfig(
+    fov_deg=90,
+    max_range=4.0,
+    r0=2.0,
+    sigma_theta_deg=30,
+    sigma_r=1.5,
+    p_max=0.9,
+    false_positive=0.02,
+    object_density=0.1,
+)
 
 
 def eq4(theta_deg: float, r: float, cfg: VisionConfig = VISION) -> float:
-    return cfg.p_max * math.exp(-math.radians(theta_deg) ** 2 / (2 * math.radians(cfg.sigma_theta_deg) ** 2)) \
+    return (
+        cfg.p_max
+        * math.exp(-(math.radians(theta_deg) ** 2) / (2 * math.radians(cfg.sigma_theta_deg) ** 2))
         * math.exp(-((r - cfg.r0) ** 2) / (2 * cfg.sigma_r**2))
+    )
 
 
 def test_fan_probabilities_follow_eq4_along_the_axis() -> None:
@@ -103,12 +114,16 @@ def test_cone_axis_is_the_mean_and_opening_grows_with_spread() -> None:
 
     def cone_for(angle_deg: float):
         a = math.radians(angle_deg)
-        return gesture_cone(wrist, {
-            "eye": np.array([math.cos(a), math.sin(a), 0.0]),
-            "shoulder": np.array([1.0, 0.0, 0.0]),
-            "elbow": np.array([math.cos(a), -math.sin(a), 0.0]),
-            "nose": np.array([0.0, 1.0, 0.0]),  # not one of the paper's cone vectors: ignored
-        }, cfg)
+        return gesture_cone(
+            wrist,
+            {
+                "eye": np.array([math.cos(a), math.sin(a), 0.0]),
+                "shoulder": np.array([1.0, 0.0, 0.0]),
+                "elbow": np.array([math.cos(a), -math.sin(a), 0.0]),
+                "nose": np.array([0.0, 1.0, 0.0]),  # not one of the paper's cone vectors: ignored
+            },
+            cfg,
+        )
 
     narrow, wide = cone_for(5), cone_for(20)
     assert narrow.axis == pytest.approx([1, 0, 0])
@@ -133,7 +148,11 @@ def test_language_loglik_follows_eq5() -> None:
 def test_fusion_is_the_weighted_sum_and_a_zero_weight_drops_a_modality(rng) -> None:
     v, g, lang = (rng.normal(size=(3, 4)) for _ in range(3))
     assert fuse(FusionConfig(2.0, 0.5, 1.5), v, g, lang) == pytest.approx(2 * v + 0.5 * g + 1.5 * lang)
-    assert fuse(FusionConfig(1.0, 0.0, 1.0), v, g, lang) == pytest.approx(fuse(FusionConfig(1, 1, 1), v, None, lang))
-    assert fuse(FusionConfig(0.0, 1.0, 1.0), v, g, lang) == pytest.approx(fuse(FusionConfig(), gesture=g, language=lang))
+    assert fuse(FusionConfig(1.0, 0.0, 1.0), v, g, lang) == pytest.approx(
+        fuse(FusionConfig(1, 1, 1), v, None, lang)
+    )
+    assert fuse(FusionConfig(0.0, 1.0, 1.0), v, g, lang) == pytest.approx(
+        fuse(FusionConfig(), gesture=g, language=lang)
+    )
     with pytest.raises(ValueError, match="at least one modality"):
         fuse(FusionConfig())

@@ -10,7 +10,9 @@ VALID = {
     "name": "t",
     "size": [4, 3],
     "obstacles": [[1, 1]],
-    "objects": [{"id": "cup", "cell": [3, 2], "category": "cup", "attributes": {"color": "red"}, "height": 0.5}],
+    "objects": [
+        {"id": "cup", "cell": [3, 2], "category": "cup", "attributes": {"color": "red"}, "height": 0.5}
+    ],
     "robot": {"x": 0, "y": 0, "heading": 1},
     "target": "cup",
 }
@@ -54,7 +56,7 @@ def test_missing_field_and_unparsable_file_are_named(tmp_path) -> None:
         World.from_dict(data)
     broken = tmp_path / "broken.yaml"
     broken.write_text("size: [3, 3\n")
-    with pytest.raises(SceneError, match="broken.yaml: not valid yaml"):
+    with pytest.raises(SceneError, match=r"broken\.yaml: not valid yaml"):
         World.load(broken)
     with pytest.raises(SceneError, match="unknown scene 'nowhere'"):
         load_scene("nowhere")

@@ -56,7 +56,7 @@ class ParticleBelief:
         positions = (self._rng.random() + np.arange(n)) / n
         kept = self.cells[np.minimum(np.searchsorted(np.cumsum(self.weights), positions), n - 1)]
         m = self.cfg.reinvigorate
-        n_new = int(round(m * n))
+        n_new = round(m * n)
         fresh = self._rng.choice(self._free, size=n_new)
         self._rng.shuffle(kept)
         kept = kept[: n - n_new]

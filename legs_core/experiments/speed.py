@@ -42,8 +42,9 @@ class SpeedRow:
 
 def pouct_rate(model: PlanningModel, sims: int) -> float:
     cfg = model.config.planner
-    planner = POUCT(model, cfg.__class__(num_sims=sims, max_depth=DEPTH, max_nodes=sims + 10,
-                                         exploration=cfg.exploration))
+    planner = POUCT(
+        model, cfg.__class__(num_sims=sims, max_depth=DEPTH, max_nodes=sims + 10, exploration=cfg.exploration)
+    )
     belief = HistogramBelief(uniform_prior(~model.world.obstacles))
     pose = pack_pose(model.world, model.world.robot)
     planner.plan(belief, pose)  # warm-up: compiles on first use
@@ -58,8 +59,15 @@ def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, floa
     rng = np.random.default_rng(0)
     points = cell_points(world)
     wrist = np.array([world.width / 2, 0.5, 1.2]) * [world.cell_size, world.cell_size, 1.0]
-    cone = gesture_cone(wrist, {"eye": np.array([0.2, 1.0, -0.3]), "shoulder": np.array([0.25, 1.0, -0.35]),
-                                "elbow": np.array([0.3, 1.0, -0.4])}, cfg.gesture)
+    cone = gesture_cone(
+        wrist,
+        {
+            "eye": np.array([0.2, 1.0, -0.3]),
+            "shoulder": np.array([0.25, 1.0, -0.35]),
+            "elbow": np.array([0.3, 1.0, -0.4]),
+        },
+        cfg.gesture,
+    )
     kappa = kappa_map(world.shape, {world.cell_index(*o.cell): 0.9 for o in world.objects}, cfg.language)
     objects = np.array([world.cell_index(*o.cell) for o in world.objects])
     pose = pack_pose(world, world.robot)
@@ -97,17 +105,31 @@ def pomdp_py_rate(size: int, sims: int, seed: int = 0) -> float | None:
     random.seed(seed)
     world, robot_char = random_world(size, size, 1, int(0.1 * size * size))
     sensor = "laser fov=90 min_range=1 max_range=4 angle_increment=0.5"
-    problem = MosOOPOMDP(robot_char, grid_map=world, sensors={robot_char: sensor}, sigma=0.01, epsilon=1.0,
-                         belief_rep="histogram", prior="uniform", agent_has_map=True)
-    planner = pomdp_py.POUCT(max_depth=DEPTH, discount_factor=0.95, num_sims=sims, exploration_const=1000,
-                             rollout_policy=problem.agent.policy_model)
+    problem = MosOOPOMDP(
+        robot_char,
+        grid_map=world,
+        sensors={robot_char: sensor},
+        sigma=0.01,
+        epsilon=1.0,
+        belief_rep="histogram",
+        prior="uniform",
+        agent_has_map=True,
+    )
+    planner = pomdp_py.POUCT(
+        max_depth=DEPTH,
+        discount_factor=0.95,
+        num_sims=sims,
+        exploration_const=1000,
+        rollout_policy=problem.agent.policy_model,
+    )
     start = time.perf_counter()
     planner.plan(problem.agent)
     return sims / (time.perf_counter() - start)
 
 
-def run(sizes: tuple[int, ...] = SIZES, sims: int = 100_000, ref_sims: int = 2000,
-        compare: bool = True) -> dict[str, Any]:
+def run(
+    sizes: tuple[int, ...] = SIZES, sims: int = 100_000, ref_sims: int = 2000, compare: bool = True
+) -> dict[str, Any]:
     config = LegsConfig()
     rows = []
     for size in sizes:
@@ -117,9 +139,12 @@ def run(sizes: tuple[int, ...] = SIZES, sims: int = 100_000, ref_sims: int = 200
         alone, full = update_times(model)
         ref = pomdp_py_rate(size, ref_sims) if compare else None
         rows.append(SpeedRow(f"{size}x{size}", rate, alone, full, ref, rate / ref if ref else None))
-        print(f"  {size}x{size}: PO-UCT {rate:,.0f} sims/s, update {alone:.1f} us "
-              f"(all modalities {full:.1f} us)" + (f", pomdp_py {ref:,.0f} sims/s, x{rate / ref:,.0f}" if ref else ""),
-              file=sys.stderr)
+        print(
+            f"  {size}x{size}: PO-UCT {rate:,.0f} sims/s, update {alone:.1f} us "
+            f"(all modalities {full:.1f} us)"
+            + (f", pomdp_py {ref:,.0f} sims/s, x{rate / ref:,.0f}" if ref else ""),
+            file=sys.stderr,
+        )
     return {"depth": DEPTH, "sims": sims, "rows": [asdict(r) for r in rows], "config": config.to_dict()}
 
 
@@ -137,11 +162,16 @@ def main(argv: list[str]) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"{'grid':>6} {'PO-UCT sims/s':>14} {'update us':>10} {'3-modal us':>11} {'pomdp_py/s':>11} {'ratio':>7}")
+        print(
+            f"{'grid':>6} {'PO-UCT sims/s':>14} {'update us':>10} {'3-modal us':>11} "
+            f"{'pomdp_py/s':>11} {'ratio':>7}"
+        )
         for r in result["rows"]:
             ref = f"{r['pomdp_py_sims_per_s']:,.0f}" if r["pomdp_py_sims_per_s"] else "-"
             ratio = f"{r['ratio']:,.0f}x" if r["ratio"] else "-"
-            print(f"{r['size']:>6} {r['pouct_sims_per_s']:>14,.0f} {r['update_us']:>10.1f} "
-                  f"{r['update_all_modalities_us']:>11.1f} {ref:>11} {ratio:>7}")
+            print(
+                f"{r['size']:>6} {r['pouct_sims_per_s']:>14,.0f} {r['update_us']:>10.1f} "
+                f"{r['update_all_modalities_us']:>11.1f} {ref:>11} {ratio:>7}"
+            )
         print("config:", json.dumps(result["config"]))
     return 0

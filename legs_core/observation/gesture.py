@@ -60,8 +60,9 @@ def gesture_cone(
 
 def single_vector_cone(wrist: np.ndarray, vector: np.ndarray, cfg: GestureConfig) -> GestureCone:
     """A fixed-opening cone around one representation (the paper's single-vector baselines)."""
-    return GestureCone(np.asarray(wrist, dtype=float), unit(vector),
-                       float(np.radians(cfg.single_vector_opening_deg)), 0.0)
+    return GestureCone(
+        np.asarray(wrist, dtype=float), unit(vector), float(np.radians(cfg.single_vector_opening_deg)), 0.0
+    )
 
 
 def cell_points(world: World) -> np.ndarray:

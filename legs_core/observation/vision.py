@@ -79,8 +79,9 @@ def detection_probability(cfg: VisionConfig, theta_diff: np.ndarray, r: np.ndarr
 
 def _fan_tables(world: World, cfg: VisionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     reach = int(np.ceil(cfg.max_range / world.cell_size))
-    offsets = np.array([(dx, dy) for dy in range(-reach, reach + 1) for dx in range(-reach, reach + 1)
-                        if (dx, dy) != (0, 0)])
+    offsets = np.array(
+        [(dx, dy) for dy in range(-reach, reach + 1) for dx in range(-reach, reach + 1) if (dx, dy) != (0, 0)]
+    )
     dist = np.hypot(offsets[:, 0], offsets[:, 1]) * world.cell_size
     offsets, dist = offsets[dist <= cfg.max_range], dist[dist <= cfg.max_range]
     bearing = np.arctan2(offsets[:, 1], offsets[:, 0])

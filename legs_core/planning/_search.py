@@ -156,9 +156,31 @@ def _keep_particle(v, target, part, part_n):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def search(  # type: ignore[no-untyped-def]
-    n_sims, root, root_pose, cdf, pool, find_cell,
-    next_pose, fan_start, fan_cells, fan_p, rewards, gamma, c, max_depth,
-    meta, node_n, q_n, q_v, q_child, edge_obs, edge_node, edge_next, part, part_n, keep_particles,
+    n_sims,
+    root,
+    root_pose,
+    cdf,
+    pool,
+    find_cell,
+    next_pose,
+    fan_start,
+    fan_cells,
+    fan_p,
+    rewards,
+    gamma,
+    c,
+    max_depth,
+    meta,
+    node_n,
+    q_n,
+    q_v,
+    q_child,
+    edge_obs,
+    edge_node,
+    edge_next,
+    part,
+    part_n,
+    keep_particles,
 ):
     """Run n_sims simulations from `root`; returns the deepest tree depth reached.
 
@@ -201,8 +223,19 @@ def search(  # type: ignore[no-untyped-def]
                     edge_node[e] = child
                     edge_next[e] = q_child[v, a]
                     q_child[v, a] = e
-                tail = _rollout(pose2, target, det2, max_depth - depth, gamma,
-                                next_pose, fan_start, fan_cells, fan_p, find_cell, rewards)
+                tail = _rollout(
+                    pose2,
+                    target,
+                    det2,
+                    max_depth - depth,
+                    gamma,
+                    next_pose,
+                    fan_start,
+                    fan_cells,
+                    fan_p,
+                    find_cell,
+                    rewards,
+                )
                 break
             v = child
             pose = pose2

@@ -35,4 +35,4 @@ def viewing_poses(fan_start: np.ndarray, fan_cells: np.ndarray, n_cells: int) ->
     poses = np.repeat(np.arange(fan_start.size - 1), np.diff(fan_start))
     order = np.argsort(fan_cells, kind="stable")
     bounds = np.searchsorted(fan_cells[order], np.arange(n_cells + 1))
-    return [poses[order[bounds[c]:bounds[c + 1]]] for c in range(n_cells)]
+    return [poses[order[bounds[c] : bounds[c + 1]]] for c in range(n_cells)]

@@ -73,17 +73,40 @@ class TreeSearchPlanner:
 
     def _run(self, n: int, pose: int, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray) -> int:
         m, cfg = self.model, self.cfg
-        return int(_search.search(
-            n, self._root, pose, cdf, pool, find_cell,
-            m.next_pose, m.sensor.start, m.sensor.cells, m.sensor.p, m.rewards,
-            m.config.reward.gamma, cfg.exploration, cfg.max_depth,
-            self._meta, self._node_n, self._q_n, self._q_v, self._q_child,
-            self._edge_obs, self._edge_node, self._edge_next, self._part, self._part_n,
-            self.keep_particles,
-        ))
+        return int(
+            _search.search(
+                n,
+                self._root,
+                pose,
+                cdf,
+                pool,
+                find_cell,
+                m.next_pose,
+                m.sensor.start,
+                m.sensor.cells,
+                m.sensor.p,
+                m.rewards,
+                m.config.reward.gamma,
+                cfg.exploration,
+                cfg.max_depth,
+                self._meta,
+                self._node_n,
+                self._q_n,
+                self._q_v,
+                self._q_child,
+                self._edge_obs,
+                self._edge_node,
+                self._edge_next,
+                self._part,
+                self._part_n,
+                self.keep_particles,
+            )
+        )
 
     def _new_node(self) -> int:
-        return int(_search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n))
+        return int(
+            _search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n)
+        )
 
     def _best_action(self) -> Action:
         visits = self._q_n[self._root]
@@ -107,8 +130,11 @@ class TreeSearchPlanner:
             self._root = -1
             return
         obs = self.tree_observation(observation, belief)
-        self._root = int(_search.child_of(self._root, int(action), obs, self._q_child,
-                                          self._edge_obs, self._edge_node, self._edge_next))
+        self._root = int(
+            _search.child_of(
+                self._root, int(action), obs, self._q_child, self._edge_obs, self._edge_node, self._edge_next
+            )
+        )
 
     @staticmethod
     def tree_observation(observation: VisionObservation | None, belief: Belief) -> int:

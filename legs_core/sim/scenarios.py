@@ -22,7 +22,7 @@ def random_scene(
     Cells are drawn without replacement, so nothing overlaps; the robot starts facing east.
     """
     n_cells = width * height
-    n_obstacles = int(round(obstacle_density * n_cells))
+    n_obstacles = round(obstacle_density * n_cells)
     cells = rng.choice(n_cells, size=n_obstacles + n_distractors + 2, replace=False)
     obstacles = np.zeros((height, width), dtype=bool)
     obstacles.flat[cells[:n_obstacles]] = True
@@ -33,4 +33,6 @@ def random_scene(
         for i, xy in enumerate(placed[1:-1])
     ]
     robot = Pose(*placed[-1], 0)
-    return World(f"random-{width}x{height}", width, height, cell_size, obstacles, tuple(objects), robot, "target")
+    return World(
+        f"random-{width}x{height}", width, height, cell_size, obstacles, tuple(objects), robot, "target"
+    )
