@@ -1,0 +1,188 @@
+"""The FastAPI app: one session, its frame hub, the recorder, the API routers and the console pages."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import AsyncIterator, Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI, HTTPException, Request, Response, status
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from legs_core.config import LegsConfig
+from legs_core.world import World
+from robot_bridge import RobotError
+
+from .auth import COOKIE, is_operator, token_ok
+from .grounding import embedder
+from .models import AuthState, Health, Login
+from .perception import NotAGesture, PerceptionUnavailable
+from .recording import Recorder
+from .routers import control, inputs, recordings, robot, scenes, stream
+from .session import LoopSettings, RobotFactory, Session, SessionError
+from .stream import Hub
+from .uploads import MAX_REQUEST_BYTES
+
+FRONTEND = Path(__file__).resolve().parent.parent / "frontend"
+
+
+@dataclass
+class ServerSettings:
+    """What one server runs: the scene, the robot, the operator token, where recordings go."""
+
+    world: World
+    robot_factory: RobotFactory
+    robot_kind: str
+    token: str
+    database: Path
+    config: LegsConfig = field(default_factory=LegsConfig)
+    loop: LoopSettings = field(default_factory=LoopSettings)
+    viser_port: int | None = None  # the 3D view's port on this host (None: no 3D view)
+    on_session: Callable[[Session], None] | None = None  # e.g. attach the viser scene view
+    warm_embeddings: bool = True  # load the sentence-embedding model at start, in the background
+
+
+def create_app(settings: ServerSettings) -> FastAPI:
+    app = FastAPI(
+        title="LEGS",
+        version="0.1.0",
+        lifespan=_lifespan,
+        description="Operate a LEGS-POMDP object search live: instructions, pointing, the robot, "
+        "the belief. Mutating endpoints need the operator token (bearer or login cookie).",
+    )
+    app.state.settings = settings
+    app.state.token = settings.token
+    app.state.hub = Hub()
+    for module in (control, inputs, robot, scenes, recordings, stream):
+        app.include_router(module.router)
+    _add_error_handlers(app)
+    _add_pages(app)
+    app.middleware("http")(_limit_body)
+    return app
+
+
+@contextlib.asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings: ServerSettings = app.state.settings
+    app.state.recorder = Recorder(settings.database)
+    app.state.perception_pool = ThreadPoolExecutor(2, thread_name_prefix="legs-perception")
+    session = Session(
+        settings.world,
+        settings.config,
+        settings.robot_factory,
+        settings.robot_kind,
+        app.state.recorder,
+        app.state.perception_pool,
+        settings.loop,
+    )
+    session.add_listener(app.state.hub.publish)
+    if settings.on_session is not None:
+        settings.on_session(session)
+    app.state.session = session
+    if settings.warm_embeddings and settings.loop.use_embeddings:
+        app.state.perception_pool.submit(embedder, True)
+    await session.open()
+    try:
+        yield
+    finally:
+        await session.close()
+        app.state.perception_pool.shutdown(wait=False, cancel_futures=True)
+        app.state.recorder.close()
+
+
+async def _limit_body(request: Request, call_next: Callable[[Request], Any]) -> Response:
+    """413 before parsing for a request body larger than any upload may be."""
+    length = request.headers.get("content-length")
+    if length is not None and length.isdigit() and int(length) > MAX_REQUEST_BYTES:
+        return JSONResponse(
+            {"detail": f"request body larger than {MAX_REQUEST_BYTES // (1024 * 1024)} MiB"},
+            status.HTTP_413_CONTENT_TOO_LARGE,
+        )
+    response: Response = await call_next(request)
+    return response
+
+
+def _error(code: int, message: str) -> JSONResponse:
+    return JSONResponse({"detail": message}, code)
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = exc.errors()
+        first = errors[0] if errors else {"loc": (), "msg": "invalid request"}
+        where = ".".join(str(p) for p in first["loc"] if p != "body") or "body"
+        return JSONResponse(
+            {"detail": f"{where}: {first['msg']}", "errors": jsonable_errors(errors)},
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+        )
+
+    handlers: dict[type[Exception], int] = {
+        SessionError: status.HTTP_409_CONFLICT,
+        RobotError: status.HTTP_409_CONFLICT,
+        NotAGesture: status.HTTP_422_UNPROCESSABLE_CONTENT,
+        ValueError: status.HTTP_422_UNPROCESSABLE_CONTENT,
+        PerceptionUnavailable: status.HTTP_503_SERVICE_UNAVAILABLE,
+    }
+    for kind, code in handlers.items():
+        app.add_exception_handler(kind, _handler(code))
+
+
+def _handler(code: int) -> Callable[[Request, Exception], Any]:
+    async def handle(_: Request, exc: Exception) -> JSONResponse:
+        return _error(code, str(exc))
+
+    return handle
+
+
+def jsonable_errors(errors: Any) -> list[dict[str, Any]]:
+    return [
+        {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": str(e.get("type", ""))}
+        for e in errors
+    ]
+
+
+def _add_pages(app: FastAPI) -> None:
+    app.mount("/static", StaticFiles(directory=FRONTEND), name="static")
+
+    @app.get("/", include_in_schema=False)
+    async def console() -> FileResponse:
+        return FileResponse(FRONTEND / "index.html")
+
+    @app.get("/watch", include_in_schema=False)
+    async def watch() -> FileResponse:
+        return FileResponse(FRONTEND / "watch.html")
+
+    @app.get("/replay/{recording_id}", include_in_schema=False)
+    async def replay(recording_id: int) -> FileResponse:
+        return FileResponse(FRONTEND / "replay.html")
+
+    @app.get("/healthz", tags=["health"])
+    async def healthz(request: Request) -> Health:
+        session: Session = request.app.state.session
+        return Health(status="ok", session=session.episode.status, viewers=request.app.state.hub.viewers)
+
+    @app.get("/api/view", tags=["health"], summary="The 3D view's port, on the same host as the console")
+    async def view(request: Request) -> dict[str, int | None]:
+        return {"viser_port": request.app.state.settings.viser_port}
+
+    @app.get("/api/auth", tags=["auth"])
+    async def auth_state(request: Request) -> AuthState:
+        return AuthState(operator=is_operator(request))
+
+    @app.post("/api/login", tags=["auth"], summary="Log in with the operator token; sets a cookie")
+    async def login(body: Login, request: Request, response: Response) -> AuthState:
+        if not token_ok(request, body.token):
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED, "wrong operator token")
+        response.set_cookie(COOKIE, body.token, httponly=True, samesite="strict", max_age=12 * 3600)
+        return AuthState(operator=True)
+
+    @app.post("/api/logout", tags=["auth"])
+    async def logout(response: Response) -> AuthState:
+        response.delete_cookie(COOKIE)
+        return AuthState(operator=False)

@@ -1,0 +1,345 @@
+"""The viser 3D view of a session (read-only: it shows, the authenticated API controls).
+
+Static parts (floor grid, obstacles, objects with labels) are drawn once per scene; every frame
+moves the robot and its camera fan, repaints the heatmap of the chosen layer, redraws the gesture
+cone and the human, and updates the charts and the latest camera frame with its Set-of-Marks
+numbers. Drawing runs on the view's own thread from the newest frame, so a slow browser or a big
+scene never holds up the session loop.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+import numpy as np
+import viser
+
+from legs_core.world import World
+from robot_bridge.sim import object_colour
+
+from .colormap import OBSTACLE, colourise, css_gradient
+from .session import Session
+from .stream import Frame, dequantise
+
+PIXELS_PER_CELL = 16
+TARGET_GOLD = (255, 196, 0)
+
+
+def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+def fan_mesh(fov_deg: float, radius: float, segments: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """A flat circular sector in the robot frame (x forward), apex at the origin."""
+    angles = np.radians(np.linspace(-fov_deg / 2, fov_deg / 2, segments + 1))
+    rim = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros_like(angles)], axis=1)
+    vertices = np.vstack([[0.0, 0.0, 0.0], rim])
+    faces = np.array([[0, i, i + 1] for i in range(1, segments + 1)])
+    return vertices, faces
+
+
+def cone_mesh(
+    apex: np.ndarray, axis: np.ndarray, half_angle: float, length: float, segments: int = 32
+) -> tuple[np.ndarray, np.ndarray]:
+    """An open cone from `apex` along unit `axis`, `length` long, opening `half_angle` radians."""
+    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    phi = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    radius = length * math.tan(half_angle)
+    ring = apex + length * axis + radius * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    vertices = np.vstack([apex, ring])
+    faces = np.array([[0, 1 + i, 1 + (i + 1) % segments] for i in range(segments)])
+    return vertices, faces
+
+
+def layer_image(frame: dict[str, Any], world: World) -> np.ndarray:
+    """RGB image of the frame's chosen layer, one block of pixels per cell, +y up."""
+    name = frame.get("layer", "belief")
+    text = frame["belief"] if name == "belief" else frame["layers"].get(name)
+    h, w = world.shape
+    values = np.zeros(h * w) if text is None else dequantise(text, 1.0)
+    rgb = colourise(values.reshape(h, w)).astype(float)
+    rgb[world.obstacles] = OBSTACLE
+    rgb = rgb.astype(np.uint8)[::-1]  # image row 0 is the top: the map's largest y
+    return np.repeat(np.repeat(rgb, PIXELS_PER_CELL, axis=0), PIXELS_PER_CELL, axis=1)
+
+
+class SceneView:
+    """Draws one session into a viser server's shared scene and GUI."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self._session: Session | None = None
+        self._latest: Frame | None = None
+        self._wake = threading.Event()
+        self._world: World | None = None
+        self._look_id: int | None = None
+        self._cone: tuple[float, ...] | None = None
+        self._build_gui()
+        threading.Thread(target=self._draw_forever, name="legs-scene-view", daemon=True).start()
+
+    def attach(self, session: Session) -> None:
+        """Follow `session`: every frame it publishes is drawn (the newest one, when busy)."""
+        self._session = session
+        session.add_listener(self.offer)
+
+    def offer(self, frame: Frame) -> None:
+        self._latest = frame
+        self._wake.set()
+
+    # --- GUI ----------------------------------------------------------------------------------
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        gui.configure_theme(
+            control_layout="fixed",
+            control_width="medium",
+            dark_mode=False,
+            show_logo=False,
+            brand_color=(40, 90, 200),
+        )
+        self._status = gui.add_markdown("**LEGS** — waiting for the session")
+        gui.add_html(
+            f'<div style="font:12px sans-serif;padding:0 4px">'
+            f'<div style="height:12px;border-radius:3px;background:{css_gradient()}"></div>'
+            f'<div style="display:flex;justify-content:space-between"><span>0</span>'
+            f"<span>belief / likelihood (relative to the best cell)</span><span>max</span></div></div>"
+        )
+        empty = (np.zeros(1), np.zeros(1))
+        self._entropy = gui.add_uplot(
+            empty,
+            ({"label": "step"}, {"label": "entropy (nats)", "stroke": "#2859c5", "width": 2}),
+            title="Entropy",
+            aspect=2.2,
+        )
+        self._maxb = gui.add_uplot(
+            empty,
+            ({"label": "step"}, {"label": "max belief", "stroke": "#c5283d", "width": 2}),
+            title="Max belief",
+            aspect=2.2,
+            scales={"y": {"auto": False, "range": [0, 1]}},
+        )
+        self._target = gui.add_uplot(
+            empty,
+            ({"label": "step"}, {"label": "target belief", "stroke": "#d69a00", "width": 2}),
+            title="Target belief",
+            aspect=2.2,
+            visible=False,
+            scales={"y": {"auto": False, "range": [0, 1]}},
+        )
+        self._camera = gui.add_image(np.full((120, 160, 3), 230, dtype=np.uint8), label="Robot camera")
+
+    # --- drawing ------------------------------------------------------------------------------
+    def _draw_forever(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            frame, session = self._latest, self._session
+            if frame is None or session is None:
+                continue
+            try:
+                self.draw(session, frame)
+            except Exception as exc:  # a drawing bug must not end the view
+                self._status.content = f"**3D view error:** {exc}"
+
+    def draw(self, session: Session, frame: Frame) -> None:
+        """Bring the scene up to `frame` (runs on the view's thread)."""
+        world, data = session.world, frame.data
+        with self.server.atomic():
+            if world is not self._world:
+                self._draw_static(session, world)
+            self._draw_robot(world, data)
+            self._heatmap.image = layer_image(data, world)
+            self._draw_target(world, data)
+            self._draw_cone(world, data)
+            self._draw_charts(session, "target" in data)
+            self._status.content = _status_markdown(data)
+        self._draw_camera(session)
+
+    def _draw_static(self, session: Session, world: World) -> None:
+        scene, cs = self.server.scene, world.cell_size
+        scene.reset()
+        size = (world.width * cs, world.height * cs)
+        centre = (size[0] / 2, size[1] / 2)
+        scene.add_grid(
+            "/floor/grid",
+            size[0],
+            size[1],
+            cell_size=cs,
+            section_size=cs * 5,
+            position=(*centre, 0.002),
+            cell_color=(120, 120, 130),
+            section_color=(80, 80, 90),
+        )
+        self._heatmap = scene.add_image(
+            "/floor/heatmap",
+            layer_image(session.frame().data, world),
+            size[0],
+            size[1],
+            format="png",
+            position=(*centre, 0.0),
+            receive_shadow=False,
+        )
+        for i, (y, x) in enumerate(zip(*np.nonzero(world.obstacles), strict=True)):
+            scene.add_box(
+                f"/obstacles/{i}",
+                color=(110, 112, 122),
+                dimensions=(cs, cs, 0.8),
+                position=((x + 0.5) * cs, (y + 0.5) * cs, 0.4),
+            )
+        for obj in world.objects:
+            x, y = (obj.cell[0] + 0.5) * cs, (obj.cell[1] + 0.5) * cs
+            top = max(obj.height, 0.12)
+            if obj.height > 0.05:
+                scene.add_cylinder(
+                    f"/objects/{obj.id}/stand",
+                    radius=0.04,
+                    height=obj.height,
+                    color=(150, 150, 150),
+                    position=(x, y, obj.height / 2),
+                )
+            scene.add_icosphere(
+                f"/objects/{obj.id}/body",
+                radius=0.12,
+                color=object_colour(dict(obj.attributes), obj.id),
+                position=(x, y, top),
+            )
+            scene.add_label(
+                f"/objects/{obj.id}/label",
+                f"{obj.id}: {obj.description}",
+                position=(x, y, top + 0.2),
+                anchor="bottom-center",
+                font_screen_scale=0.8,
+            )
+        robot = scene.add_frame("/robot", show_axes=False)
+        self._robot = robot
+        scene.add_box(
+            "/robot/body", color=(245, 190, 30), dimensions=(0.45, 0.25, 0.18), position=(0, 0, 0.35)
+        )
+        scene.add_box(
+            "/robot/head", color=(40, 40, 40), dimensions=(0.08, 0.2, 0.1), position=(0.26, 0, 0.42)
+        )
+        for i, (dx, dy) in enumerate(((0.16, 0.1), (0.16, -0.1), (-0.16, 0.1), (-0.16, -0.1))):
+            scene.add_cylinder(
+                f"/robot/leg{i}", radius=0.025, height=0.3, color=(60, 60, 60), position=(dx, dy, 0.15)
+            )
+        vertices, faces = fan_mesh(session.config.vision.fov_deg, session.config.vision.max_range)
+        scene.add_mesh_simple(
+            "/robot/fan",
+            vertices,
+            faces,
+            color=(80, 200, 255),
+            opacity=0.25,
+            side="double",
+            position=(0, 0, 0.03),
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self._target_ring = scene.add_cylinder(
+            "/target", radius=0.22, height=0.02, color=TARGET_GOLD, visible=False
+        )
+        self.server.initial_camera.position = (size[0] / 2, -size[1] * 0.55, max(size) * 1.05)
+        self.server.initial_camera.look_at = (size[0] / 2, size[1] / 2, 0.0)
+        for client in self.server.get_clients().values():
+            client.camera.position = self.server.initial_camera.position
+            client.camera.look_at = self.server.initial_camera.look_at
+        self._world, self._cone = world, None
+
+    def _draw_robot(self, world: World, data: dict[str, Any]) -> None:
+        x, y, heading = data["pose"]
+        cs = world.cell_size
+        self._robot.position = ((x + 0.5) * cs, (y + 0.5) * cs, 0.0)
+        self._robot.wxyz = yaw_wxyz(heading * math.pi / 2)
+
+    def _draw_target(self, world: World, data: dict[str, Any]) -> None:
+        target = data.get("target")
+        self._target_ring.visible = target is not None
+        if target is not None:
+            cx, cy = world.object(target).cell
+            self._target_ring.position = ((cx + 0.5) * world.cell_size, (cy + 0.5) * world.cell_size, 0.01)
+
+    def _draw_cone(self, world: World, data: dict[str, Any]) -> None:
+        cone = data.get("cone")
+        key = None if cone is None else tuple(cone["apex"] + cone["axis"] + [cone["sigma_deg"]])
+        if key == self._cone:
+            return
+        self._cone = key
+        scene = self.server.scene
+        if cone is None:
+            for name in ("/gesture/cone", "/gesture/human", "/gesture/head", "/gesture/arm"):
+                scene.remove_by_name(name)
+            return
+        apex, axis = np.array(cone["apex"]), np.array(cone["axis"])
+        length = math.hypot(world.width, world.height) * world.cell_size
+        vertices, faces = cone_mesh(apex, axis, 2 * math.radians(cone["sigma_deg"]), length)
+        scene.add_mesh_simple(
+            "/gesture/cone",
+            vertices,
+            faces,
+            color=(255, 120, 40),
+            opacity=0.22,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        flat = np.array([axis[0], axis[1], 0.0])
+        flat = flat / (np.linalg.norm(flat) or 1.0)
+        body = apex - 0.35 * flat
+        shoulder = np.array([body[0], body[1], apex[2] + 0.15])
+        scene.add_cylinder(
+            "/gesture/human",
+            radius=0.14,
+            height=1.35,
+            color=(70, 130, 180),
+            position=(body[0], body[1], 0.675),
+        )
+        scene.add_icosphere(
+            "/gesture/head", radius=0.12, color=(240, 200, 170), position=(body[0], body[1], 1.5)
+        )
+        scene.add_line_segments(
+            "/gesture/arm", np.array([[shoulder, apex]]), colors=(240, 200, 170), line_width=6.0
+        )
+
+    def _draw_charts(self, session: Session, reveal: bool) -> None:
+        history = list(session.episode.history)
+        if len(history) < 2:
+            history = history * 2 if history else [(0, 0.0, 0.0, None)] * 2
+        steps = np.array([h[0] for h in history], dtype=float)
+        self._entropy.data = (steps, np.array([h[1] for h in history]))
+        self._maxb.data = (steps, np.array([h[2] for h in history]))
+        self._target.visible = reveal
+        if reveal:
+            self._target.data = (steps, np.array([h[3] or 0.0 for h in history]))
+
+    def _draw_camera(self, session: Session) -> None:
+        look = session.episode.look
+        if look is None or not look.frames or id(look) == self._look_id:
+            return
+        self._look_id = id(look)
+        image = look.frames[0].image
+        try:
+            from legs_core.perception.draw import draw_marks
+        except ImportError:
+            self._camera.image = image
+            return
+        self._camera.image = draw_marks(image, [d.bbox for d in look.detections])
+
+
+def _status_markdown(data: dict[str, Any]) -> str:
+    lines = [
+        f"**Step {data['step']}** · {data['status']} · solver `{data['solver']}`"
+        + (f" · last action **{data['action']}**" if data.get("action") else ""),
+        f"entropy {data['entropy']:.2f} nats · max belief {data['max_belief']:.3f}"
+        + (f" · target belief {data['target_belief']:.3f}" if "target_belief" in data else ""),
+    ]
+    if data.get("instruction"):
+        lines.append(f"instruction: “{data['instruction']}”")
+    if data.get("found"):
+        found = data["found"]
+        verdict = "" if found["success"] is None else (" ✔ correct" if found["success"] else " ✘ wrong")
+        lines.append(f"FIND → {found['object_id'] or 'cell ' + str(found['cell'])}{verdict}")
+    lines.append(f"showing layer: **{data.get('layer', 'belief')}**")
+    return "  \n".join(lines)

@@ -1,0 +1,97 @@
+"""Frames and their fan-out: one encoded frame, many subscribers, stale frames dropped per client.
+
+A frame (DESIGN.md, "How data flows") is encoded to compact JSON once, when it is published, and
+the same text goes to every websocket viewer. Each subscriber has a small queue; when it is full
+the oldest frame is dropped, so that a slow viewer sees fewer, newer frames and never slows the
+loop. Per-cell maps travel quantised: uint8 0..255 of value / max, base64-encoded, row-major.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+def quantise(values: np.ndarray) -> tuple[str, float]:
+    """(base64 of uint8 round(255 * v / max), max) for a non-negative per-cell map."""
+    flat = np.asarray(values, dtype=float).ravel()
+    peak = float(flat.max()) if flat.size else 0.0
+    scaled = flat / peak if peak > 0 else np.zeros_like(flat)
+    return base64.b64encode(np.rint(255 * scaled).astype(np.uint8).tobytes()).decode("ascii"), peak
+
+
+def dequantise(text: str, peak: float) -> np.ndarray:
+    """The inverse of `quantise`, up to the 1/255 quantisation step."""
+    return np.frombuffer(base64.b64decode(text), dtype=np.uint8).astype(float) / 255.0 * peak
+
+
+def likelihood_layer(loglik: np.ndarray | None) -> np.ndarray | None:
+    """A log-likelihood map as a likelihood relative to its best cell, exp(ll - max) in [0, 1]."""
+    if loglik is None:
+        return None
+    finite = np.where(np.isfinite(loglik), loglik, -np.inf)
+    return np.exp(finite - finite.max())
+
+
+@dataclass
+class Frame:
+    """One published frame: its fields and the JSON text every viewer receives."""
+
+    data: dict[str, Any]
+    text: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.data.setdefault("t", time.time())
+        self.text = json.dumps(self.data, separators=(",", ":"))
+
+
+class Subscription:
+    """One viewer's queue of frames; `put` drops the oldest frame when the queue is full."""
+
+    def __init__(self, maxsize: int) -> None:
+        self.queue: asyncio.Queue[Frame] = asyncio.Queue(maxsize)
+        self.dropped = 0
+
+    def put(self, frame: Frame) -> None:
+        if self.queue.full():
+            self.queue.get_nowait()
+            self.dropped += 1
+        self.queue.put_nowait(frame)
+
+    async def get(self) -> Frame:
+        return await self.queue.get()
+
+
+class Hub:
+    """Publishes frames to every subscriber; remembers the latest frame for late joiners."""
+
+    def __init__(self, queue_size: int = 2) -> None:
+        self._queue_size = queue_size
+        self._subscribers: set[Subscription] = set()
+        self.latest: Frame | None = None
+
+    def subscribe(self) -> Subscription:
+        sub = Subscription(self._queue_size)
+        if self.latest is not None:
+            sub.put(self.latest)
+        self._subscribers.add(sub)
+        return sub
+
+    def unsubscribe(self, sub: Subscription) -> None:
+        self._subscribers.discard(sub)
+
+    @property
+    def viewers(self) -> int:
+        return len(self._subscribers)
+
+    def publish(self, frame: Frame) -> None:
+        """Hand `frame` to every subscriber; call on the event loop thread."""
+        self.latest = frame
+        for sub in self._subscribers:
+            sub.put(frame)
