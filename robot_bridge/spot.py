@@ -20,11 +20,13 @@ import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import cv2
 import numpy as np
 from bosdyn.api import basic_command_pb2, image_pb2, robot_command_pb2, robot_state_pb2
 from bosdyn.client import create_standard_sdk
+from bosdyn.client.common import BaseClient
 from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive
 from bosdyn.client.exceptions import Error as SdkError
 from bosdyn.client.exceptions import LeaseUseError, RpcError
@@ -59,6 +61,7 @@ from .geometry import SE2, map_pose_of, snap_to_grid
 from .safety import HardwareStatus, SafetySettings, SupervisedRobot
 
 _LOG = logging.getLogger(__name__)
+_Client = TypeVar("_Client", bound=BaseClient)
 _BACKOFF_OPTIONS = [("grpc.initial_reconnect_backoff_ms", 250), ("grpc.min_reconnect_backoff_ms", 250),
                     ("grpc.max_reconnect_backoff_ms", 1000)]
 _BOOTSTRAP_AUTHORITIES = ("auth.spot.robot", "api.spot.robot", "id.spot.robot")
@@ -297,7 +300,7 @@ class SpotRobot(SupervisedRobot):
             raise EstopTripped("cannot resume: an estop is engaged; release it first")
         with sdk_errors("power on and stand"):
             if state.power_state.motor_power_state != robot_state_pb2.PowerState.STATE_ON:
-                self._robot.power_on(timeout_sec=20, update_frequency=10)  # type: ignore[union-attr]
+                self._sdk_robot().power_on(timeout_sec=20, update_frequency=10)
             blocking_stand(self._client(RobotCommandClient), timeout_sec=10, update_frequency=10)
 
     def _hardware_status(self) -> HardwareStatus:
@@ -309,10 +312,14 @@ class SpotRobot(SupervisedRobot):
         return HardwareStatus(self._connected, self._owns_lease(), _estopped(state), powered, battery)
 
     # --- internals -------------------------------------------------------------------------
-    def _client(self, client_type: type) -> object:
+    def _sdk_robot(self) -> SdkRobot:
         if self._robot is None:
             raise RobotDisconnected("not connected to a Spot")
-        return self._robot.ensure_client(client_type.default_service_name, options=list(_BACKOFF_OPTIONS))
+        return self._robot
+
+    def _client(self, client_type: type[_Client]) -> _Client:
+        name = getattr(client_type, "default_service_name")  # noqa: B009 (the SDK's class attribute)
+        return self._sdk_robot().ensure_client(name, options=list(_BACKOFF_OPTIONS))
 
     def _drive(self, action: Action, command: robot_command_pb2.RobotCommand,
                cancel: threading.Event) -> PrimitiveResult:
@@ -348,7 +355,7 @@ class SpotRobot(SupervisedRobot):
                                       shot.frame_name_image_sensor)
         if odom_T_camera is None:
             raise RobotError(f"camera {response.source.name!r}: no transform to {self.settings.pose_frame!r}")
-        converter = self._robot.time_sync.endpoint.get_robot_time_converter()  # type: ignore[union-attr]
+        converter = self._sdk_robot().time_sync.endpoint.get_robot_time_converter()
         return CameraFrame(response.source.name, decode_image(shot.image), intrinsics_of(response.source),
                            self._map_T_odom.matrix() @ odom_T_camera.to_matrix(),
                            converter.local_seconds_from_robot_timestamp(shot.acquisition_time))
@@ -387,7 +394,7 @@ class SpotRobot(SupervisedRobot):
         """The robot answers again: restart time sync (its thread ends on errors). Stay PAUSED."""
         _LOG.info("Spot answers again; staying paused until the operator resumes")
         self._connected = True
-        self._robot.start_time_sync()  # type: ignore[union-attr]
+        self._sdk_robot().start_time_sync()
 
     def _sit_now(self) -> None:
         with sdk_errors("sit"):
@@ -395,7 +402,7 @@ class SpotRobot(SupervisedRobot):
 
     def _power_off(self) -> None:
         with sdk_errors("power off"):
-            self._robot.power_off(cut_immediately=False, timeout_sec=20, update_frequency=10)  # type: ignore[union-attr]
+            self._sdk_robot().power_off(cut_immediately=False, timeout_sec=20, update_frequency=10)
 
 
 def _estopped(state: robot_state_pb2.RobotState) -> bool:

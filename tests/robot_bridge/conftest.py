@@ -9,11 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from fake_spot import FakeSpot
 
 from legs_core.world import load_scene
 from robot_bridge.geometry import SE2, map_pose_of
-
-from fake_spot import FakeSpot
 
 
 @dataclass(frozen=True)

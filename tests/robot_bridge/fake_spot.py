@@ -14,8 +14,10 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from concurrent import futures
 from dataclasses import dataclass, field
+from typing import TypeAlias, TypeVar
 
 import cv2
 import grpc
@@ -50,6 +52,7 @@ from bosdyn.client.lease import Lease, test_active_lease
 from bosdyn.client.math_helpers import SE3Pose
 from bosdyn.util import nsec_to_timestamp, set_timestamp_from_nsec, timestamp_to_nsec
 from google.protobuf import wrappers_pb2
+from google.protobuf.message import Message
 
 from legs_core.world import World
 from robot_bridge.geometry import SE2, optical_camera_pose
@@ -57,9 +60,11 @@ from robot_bridge.sim import PinholeCamera, render_scene
 
 SERVICES = {  # name: (type, servicer base, add function)
     "auth": ("bosdyn.api.AuthService", auth_service_pb2_grpc.add_AuthServiceServicer_to_server),
-    "directory": ("bosdyn.api.DirectoryService", directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server),
+    "directory": ("bosdyn.api.DirectoryService",
+                  directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server),
     "robot-id": ("bosdyn.api.RobotIdService", robot_id_service_pb2_grpc.add_RobotIdServiceServicer_to_server),
-    "time-sync": ("bosdyn.api.TimeSyncService", time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server),
+    "time-sync": ("bosdyn.api.TimeSyncService",
+                  time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server),
     "lease": ("bosdyn.api.LeaseService", lease_service_pb2_grpc.add_LeaseServiceServicer_to_server),
     "estop": ("bosdyn.api.EstopService", estop_service_pb2_grpc.add_EstopServiceServicer_to_server),
     "power": ("bosdyn.api.PowerService", power_service_pb2_grpc.add_PowerServiceServicer_to_server),
@@ -74,6 +79,8 @@ CAMERA_SOURCES = ("frontleft_fisheye_image", "frontright_fisheye_image")
 CAMERA = PinholeCamera(width=160, height=120, fov_deg=100.0)
 # the camera frame relative to the body, OpenCV optical axes, 15 degrees down
 BODY_T_CAMERA = optical_camera_pose(0.4, 0.0, 0.1, 0.0, math.radians(15))
+_Response = TypeVar("_Response", bound=Message)
+_Handler: TypeAlias = grpc.RpcMethodHandler | None
 BODY_HEIGHT = 0.5  # the body frame above the floor (and odom's origin)
 
 
@@ -266,13 +273,14 @@ class _Gate(grpc.ServerInterceptor):
     def __init__(self, fake: FakeSpot) -> None:
         self.fake = fake
 
-    def intercept_service(self, continuation, handler_call_details):  # type: ignore[no-untyped-def]
+    def intercept_service(self, continuation: Callable[[grpc.HandlerCallDetails], _Handler],
+                          handler_call_details: grpc.HandlerCallDetails) -> _Handler:
         handler = continuation(handler_call_details)
         if handler is None or handler.unary_unary is None:
             return handler
         method, inner = handler_call_details.method.rsplit("/", 1)[-1], handler.unary_unary
 
-        def behaviour(request, context):  # type: ignore[no-untyped-def]
+        def behaviour(request: Message, context: grpc.ServicerContext) -> Message:
             self.fake.gate(method, context)
             return inner(request, context)
 
@@ -297,7 +305,7 @@ class _Servicer(
     def __init__(self, fake: FakeSpot) -> None:
         self.fake = fake
 
-    def _reply(self, request, response, received_nsec: int | None = None):  # type: ignore[no-untyped-def]
+    def _reply(self, request: Message, response: _Response, received_nsec: int | None = None) -> _Response:
         header = response.header
         header.request_header.CopyFrom(request.header)
         set_timestamp_from_nsec(header.request_received_timestamp, received_nsec or self.fake.robot_nsec())
@@ -306,24 +314,28 @@ class _Servicer(
         return response
 
     # --- auth, directory, id, time sync ----------------------------------------------------
-    def GetAuthToken(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetAuthToken(self, request: auth_pb2.GetAuthTokenRequest,
+                     context: grpc.ServicerContext) -> auth_pb2.GetAuthTokenResponse:
         response = auth_pb2.GetAuthTokenResponse(status=auth_pb2.GetAuthTokenResponse.STATUS_INVALID_LOGIN)
         good_login = (request.username, request.password) == (self.fake.username, self.fake.password)
         if good_login or request.token == self.fake.token:
             response.status, response.token = auth_pb2.GetAuthTokenResponse.STATUS_OK, self.fake.token
         return self._reply(request, response)
 
-    def ListServiceEntries(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def ListServiceEntries(self, request: directory_pb2.ListServiceEntriesRequest,
+                           context: grpc.ServicerContext) -> directory_pb2.ListServiceEntriesResponse:
         entries = [directory_pb2.ServiceEntry(name=name, type=kind, authority=f"{name}.spot.robot",
                                               user_token_required=name != "robot-id")
                    for name, (kind, _add) in SERVICES.items()]
         return self._reply(request, directory_pb2.ListServiceEntriesResponse(service_entries=entries))
 
-    def GetRobotId(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetRobotId(self, request: robot_id_pb2.RobotIdRequest,
+                   context: grpc.ServicerContext) -> robot_id_pb2.RobotIdResponse:
         robot_id = robot_id_pb2.RobotId(serial_number="fake-spot-0001", species="spot", nickname="fake")
         return self._reply(request, robot_id_pb2.RobotIdResponse(robot_id=robot_id))
 
-    def TimeSyncUpdate(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def TimeSyncUpdate(self, request: time_sync_pb2.TimeSyncUpdateRequest,
+                       context: grpc.ServicerContext) -> time_sync_pb2.TimeSyncUpdateResponse:
         received = self.fake.robot_nsec()
         response = time_sync_pb2.TimeSyncUpdateResponse(clock_identifier="fake-clock")
         state = response.state
@@ -341,7 +353,8 @@ class _Servicer(
         return self._reply(request, response, received)
 
     # --- lease -----------------------------------------------------------------------------
-    def AcquireLease(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def AcquireLease(self, request: lease_pb2.AcquireLeaseRequest,
+                     context: grpc.ServicerContext) -> lease_pb2.AcquireLeaseResponse:
         fake, response = self.fake, lease_pb2.AcquireLeaseResponse()
         with fake.lock:
             if fake.lease_owner.client_name:
@@ -354,7 +367,8 @@ class _Servicer(
                 response.status = lease_pb2.AcquireLeaseResponse.STATUS_OK
         return self._reply(request, response)
 
-    def TakeLease(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def TakeLease(self, request: lease_pb2.TakeLeaseRequest,
+                  context: grpc.ServicerContext) -> lease_pb2.TakeLeaseResponse:
         fake, response = self.fake, lease_pb2.TakeLeaseResponse(status=lease_pb2.TakeLeaseResponse.STATUS_OK)
         with fake.lock:
             owner = lease_pb2.LeaseOwner(client_name=request.header.client_name, user_name=fake.username)
@@ -362,7 +376,8 @@ class _Servicer(
             response.lease_owner.CopyFrom(owner)
         return self._reply(request, response)
 
-    def ReturnLease(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def ReturnLease(self, request: lease_pb2.ReturnLeaseRequest,
+                    context: grpc.ServicerContext) -> lease_pb2.ReturnLeaseResponse:
         fake, response = self.fake, lease_pb2.ReturnLeaseResponse()
         with fake.lock:
             returned = Lease(request.lease).compare(fake.lease) if fake.lease is not None else None
@@ -373,12 +388,14 @@ class _Servicer(
                 response.status = lease_pb2.ReturnLeaseResponse.STATUS_NOT_ACTIVE_LEASE
         return self._reply(request, response)
 
-    def RetainLease(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def RetainLease(self, request: lease_pb2.RetainLeaseRequest,
+                    context: grpc.ServicerContext) -> lease_pb2.RetainLeaseResponse:
         with self.fake.lock:
             result = self.fake.check_lease(request.lease)
         return self._reply(request, lease_pb2.RetainLeaseResponse(lease_use_result=result))
 
-    def ListLeases(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def ListLeases(self, request: lease_pb2.ListLeasesRequest,
+                   context: grpc.ServicerContext) -> lease_pb2.ListLeasesResponse:
         fake, response = self.fake, lease_pb2.ListLeasesResponse()
         with fake.lock:
             resource = response.resources.add(resource="body", lease_owner=fake.lease_owner)
@@ -391,12 +408,14 @@ class _Servicer(
         e = self.fake.estop
         return estop_pb2.EstopConfig(endpoints=e.endpoints, unique_id=str(e.config_id))
 
-    def GetEstopConfig(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetEstopConfig(self, request: estop_pb2.GetEstopConfigRequest,
+                       context: grpc.ServicerContext) -> estop_pb2.GetEstopConfigResponse:
         with self.fake.lock:
             config = self._estop_config()
         return self._reply(request, estop_pb2.GetEstopConfigResponse(request=request, active_config=config))
 
-    def SetEstopConfig(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def SetEstopConfig(self, request: estop_pb2.SetEstopConfigRequest,
+                       context: grpc.ServicerContext) -> estop_pb2.SetEstopConfigResponse:
         fake, response = self.fake, estop_pb2.SetEstopConfigResponse(request=request)
         with fake.lock:
             e = fake.estop
@@ -413,7 +432,8 @@ class _Servicer(
             response.active_config.CopyFrom(self._estop_config())
         return self._reply(request, response)
 
-    def RegisterEstopEndpoint(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def RegisterEstopEndpoint(self, request: estop_pb2.RegisterEstopEndpointRequest,
+                              context: grpc.ServicerContext) -> estop_pb2.RegisterEstopEndpointResponse:
         fake, response = self.fake, estop_pb2.RegisterEstopEndpointResponse(request=request)
         with fake.lock:
             e = fake.estop
@@ -428,7 +448,8 @@ class _Servicer(
                 response.status = estop_pb2.RegisterEstopEndpointResponse.STATUS_SUCCESS
         return self._reply(request, response)
 
-    def EstopCheckIn(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def EstopCheckIn(self, request: estop_pb2.EstopCheckInRequest,
+                     context: grpc.ServicerContext) -> estop_pb2.EstopCheckInResponse:
         fake, response = self.fake, estop_pb2.EstopCheckInResponse(request=request)
         with fake.lock:
             e = fake.estop
@@ -445,14 +466,16 @@ class _Servicer(
             response.challenge = e.challenge
         return self._reply(request, response)
 
-    def GetEstopSystemStatus(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetEstopSystemStatus(self, request: estop_pb2.GetEstopSystemStatusRequest,
+                             context: grpc.ServicerContext) -> estop_pb2.GetEstopSystemStatusResponse:
         with self.fake.lock:
             level = estop_pb2.ESTOP_LEVEL_CUT if self.fake.estopped() else estop_pb2.ESTOP_LEVEL_NONE
         status = estop_pb2.EstopSystemStatus(stop_level=level)
         return self._reply(request, estop_pb2.GetEstopSystemStatusResponse(status=status))
 
     # --- power -----------------------------------------------------------------------------
-    def PowerCommand(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def PowerCommand(self, request: power_pb2.PowerCommandRequest,
+                     context: grpc.ServicerContext) -> power_pb2.PowerCommandResponse:
         fake, response = self.fake, power_pb2.PowerCommandResponse(power_command_id=1)
         with fake.lock:
             fake.advance()
@@ -467,11 +490,13 @@ class _Servicer(
                 response.status = power_pb2.STATUS_SUCCESS
         return self._reply(request, response)
 
-    def PowerCommandFeedback(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def PowerCommandFeedback(self, request: power_pb2.PowerCommandFeedbackRequest,
+                             context: grpc.ServicerContext) -> power_pb2.PowerCommandFeedbackResponse:
         return self._reply(request, power_pb2.PowerCommandFeedbackResponse(status=power_pb2.STATUS_SUCCESS))
 
     # --- robot command ---------------------------------------------------------------------
-    def RobotCommand(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def RobotCommand(self, request: robot_command_pb2.RobotCommandRequest,
+                     context: grpc.ServicerContext) -> robot_command_pb2.RobotCommandResponse:
         fake = self.fake
         with fake.lock:
             fake.advance()
@@ -524,7 +549,8 @@ class _Servicer(
         fake.motion = _Motion(record, goal)
         return status.STATUS_OK
 
-    def RobotCommandFeedback(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def RobotCommandFeedback(self, request: robot_command_pb2.RobotCommandFeedbackRequest,
+                             context: grpc.ServicerContext) -> robot_command_pb2.RobotCommandFeedbackResponse:
         fake = self.fake
         response = robot_command_pb2.RobotCommandFeedbackResponse()
         with fake.lock:
@@ -548,7 +574,7 @@ class _Servicer(
         else:
             traj, motion = mobility.se2_trajectory_feedback, fake.motion
             current = motion is not None and motion.command is record
-            at_goal = current and motion.at_goal  # type: ignore[union-attr]
+            at_goal = motion is not None and current and motion.at_goal
             traj.status = traj.STATUS_AT_GOAL if at_goal else traj.STATUS_GOING_TO_GOAL
             traj.body_movement_status = traj.BODY_STATUS_SETTLED if at_goal else traj.BODY_STATUS_MOVING
             if not current:
@@ -557,19 +583,21 @@ class _Servicer(
                 mobility.status = fb_status.STATUS_COMMAND_TIMED_OUT
 
     # --- robot state and images ------------------------------------------------------------
-    def GetRobotState(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetRobotState(self, request: robot_state_pb2.RobotStateRequest,
+                      context: grpc.ServicerContext) -> robot_state_pb2.RobotStateResponse:
         fake = self.fake
         with fake.lock:
             fake.advance()
             state = robot_state_pb2.RobotState()
             power = robot_state_pb2.PowerState
             state.power_state.motor_power_state = power.STATE_ON if fake.motors_on else power.STATE_OFF
-            state.battery_states.add(identifier="battery", charge_percentage=wrappers_pb2.DoubleValue(value=87.5))
-            estop_state = robot_state_pb2.EStopState
-            for name, kind, tripped in (("hardware_estop", estop_state.TYPE_HARDWARE, fake.estop.external_trip),
-                                        ("software_estop", estop_state.TYPE_SOFTWARE, fake.estopped())):
+            charge = wrappers_pb2.DoubleValue(value=87.5)
+            state.battery_states.add(identifier="battery", charge_percentage=charge)
+            es = robot_state_pb2.EStopState
+            for name, kind, tripped in (("hardware_estop", es.TYPE_HARDWARE, fake.estop.external_trip),
+                                        ("software_estop", es.TYPE_SOFTWARE, fake.estopped())):
                 state.estop_states.add(name=name, type=kind,
-                                       state=estop_state.STATE_ESTOPPED if tripped else estop_state.STATE_NOT_ESTOPPED)
+                                       state=es.STATE_ESTOPPED if tripped else es.STATE_NOT_ESTOPPED)
             state.kinematic_state.transforms_snapshot.CopyFrom(self._snapshot())
             set_timestamp_from_nsec(state.kinematic_state.acquisition_timestamp, fake.robot_nsec())
         return self._reply(request, robot_state_pb2.RobotStateResponse(robot_state=state))
@@ -589,11 +617,13 @@ class _Servicer(
             edge.parent_tform_child.CopyFrom(SE3Pose.from_matrix(matrix).to_proto())
         return snapshot
 
-    def ListImageSources(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def ListImageSources(self, request: image_pb2.ListImageSourcesRequest,
+                         context: grpc.ServicerContext) -> image_pb2.ListImageSourcesResponse:
         sources = [_image_source(name) for name in CAMERA_SOURCES]
         return self._reply(request, image_pb2.ListImageSourcesResponse(image_sources=sources))
 
-    def GetImage(self, request, context):  # type: ignore[no-untyped-def]  # noqa: N802
+    def GetImage(self, request: image_pb2.GetImageRequest,
+                 context: grpc.ServicerContext) -> image_pb2.GetImageResponse:
         fake, response = self.fake, image_pb2.GetImageResponse()
         with fake.lock:
             fake.advance()
@@ -647,12 +677,14 @@ def _encode(rgb: np.ndarray, request: image_pb2.ImageRequest, image: image_pb2.I
     if request.image_format == image_pb2.Image.FORMAT_RAW:
         image.format = image_pb2.Image.FORMAT_RAW
         if request.pixel_format == image_pb2.Image.PIXEL_FORMAT_GREYSCALE_U8:
-            image.pixel_format, image.data = request.pixel_format, cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).tobytes()
+            image.pixel_format = request.pixel_format
+            image.data = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).tobytes()
         else:
             image.pixel_format, image.data = image_pb2.Image.PIXEL_FORMAT_RGB_U8, rgb.tobytes()
         return
     quality = request.quality_percent or 75
-    ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    ok, jpeg = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     assert ok, "JPEG encoding failed"
     image.format, image.pixel_format, image.data = (image_pb2.Image.FORMAT_JPEG,
                                                     image_pb2.Image.PIXEL_FORMAT_RGB_U8, jpeg.tobytes())

@@ -24,7 +24,8 @@ def sim(kitchen):
 def test_sim_is_a_robot_and_reports_health(sim):
     assert isinstance(sim, Robot)
     health = sim.health()
-    assert (health.state, health.connected, health.has_lease, health.powered) == (BridgeState.READY, True, True, True)
+    assert health.state is BridgeState.READY
+    assert (health.connected, health.has_lease, health.estopped, health.powered) == (True, True, False, True)
 
 
 def test_moves_follow_the_domain_transition(sim, kitchen):
@@ -57,7 +58,8 @@ def test_look_renders_a_frame_whose_detections_project_into_their_boxes(kitchen)
     for det in look.detections:
         obj = kitchen.object(det.object_id)
         radius = min(0.3 * kitchen.cell_size, 0.25)
-        centre = np.array([(obj.cell[0] + 0.5) * 0.5, (obj.cell[1] + 0.5) * 0.5, max(obj.height, radius), 1.0])
+        x, y = (np.array(obj.cell) + 0.5) * kitchen.cell_size
+        centre = np.array([x, y, max(obj.height, radius), 1.0])
         cam = np.linalg.inv(frame.map_T_camera) @ centre
         u, v, _ = frame.intrinsics @ (cam[:3] / cam[2])
         x0, y0, x1, y1 = det.bbox
