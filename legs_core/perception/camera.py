@@ -127,7 +127,7 @@ class CameraPose:
 
     @classmethod
     def parse(cls, text: str) -> CameraPose:
-        """A pose from a JSON file ({"matrix": 4x4} or 16 numbers) or 16 comma-separated numbers, row-major."""
+        """A pose from a JSON file ({"matrix": 4x4} or 16 numbers) or 16 comma-separated numbers."""
         path = Path(text)
         values: Any = _read_json(path) if path.suffix == ".json" or path.exists() else text.split(",")
         if isinstance(values, dict):

@@ -1,0 +1,235 @@
+"""Set-of-Marks grounding: an instruction against numbered regions of a frame -> kappa per mark (Eq. 5).
+
+Region proposals (regions.py) are numbered 1..N and drawn on the frame (`draw.draw_marks`); a
+grounder scores each mark against the instruction:
+- `ChatGrounder`: a vision-language model behind an OpenAI-compatible chat-completions API (the
+  paper's GPT-4o, or a local vLLM / Ollama server), shown the marked frame and asked for JSON
+  {"scores": [{"mark": n, "score": 0..1}, ...]} under a strict JSON schema;
+- `OfflineGrounder` (default): each region described in words (regions.describe_regions, with
+  OCR text) and scored by `embeddings.similarity`.
+Marks reach the POMDP's map through the camera model (`mark_cells`): the bottom centre of a
+mark's box, taken to stand on the floor, is cast onto the floor plane z = 0 of the map.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from .camera import CameraPose, Intrinsics, cells_of
+from .embeddings import Embedder, similarity
+from .regions import Region, attach_text, describe_regions, propose_regions, read_text
+from .settings import PerceptionSettings
+
+
+class GroundingError(ValueError):
+    """A grounder that failed: an unreachable API, or an answer that is not the expected JSON."""
+
+
+class Grounder(Protocol):
+    name: str
+
+    def score(self, rgb: np.ndarray, regions: Sequence[Region], instruction: str) -> np.ndarray:
+        """kappa in [0, 1] for each region, shape (len(regions),)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Grounding:
+    """The marks of one frame and their kappa against an instruction."""
+
+    instruction: str
+    regions: tuple[Region, ...]
+    kappa: np.ndarray  # (N,)
+    descriptions: tuple[str, ...]  # what the offline grounder compared; empty for a chat grounder
+    grounder: str
+
+    @property
+    def best(self) -> int | None:
+        """Index of the best-matching mark (mark number best + 1), or None without marks."""
+        return int(np.argmax(self.kappa)) if len(self.kappa) else None
+
+
+class OfflineGrounder:
+    """Describe each region in words and compare the words with the instruction (MiniLM)."""
+
+    name = "offline"
+
+    def __init__(self, embedder: Embedder | None = None) -> None:
+        self._embedder = embedder
+
+    def describe(self, rgb: np.ndarray, regions: Sequence[Region]) -> list[str]:
+        return describe_regions(regions, (rgb.shape[1], rgb.shape[0]))
+
+    def score(self, rgb: np.ndarray, regions: Sequence[Region], instruction: str) -> np.ndarray:
+        return similarity(instruction, self.describe(rgb, regions), self._embedder)
+
+
+SCORES_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "properties": {
+        "scores": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {"mark": {"type": "integer"}, "score": {"type": "number"}},
+                "required": ["mark", "score"],
+                "additionalProperties": False,
+            },
+        }
+    },
+    "required": ["scores"],
+    "additionalProperties": False,
+}
+
+SYSTEM_PROMPT = (
+    "You ground referring expressions in images. The image shows numbered marks, each on a candidate "
+    "object. For every mark, give the probability (0 to 1) that it is the object the instruction refers "
+    "to. Answer only with JSON matching the schema."
+)
+
+
+class ChatGrounder:
+    """A VLM over an OpenAI-compatible POST {base_url}/chat/completions, structured JSON output."""
+
+    name = "chat"
+
+    def __init__(
+        self, base_url: str, model: str, api_key: str | None = None, timeout_s: float = 60.0
+    ) -> None:
+        self.base_url = base_url.rstrip("/")
+        self.model = model
+        self._api_key = api_key
+        self._timeout_s = timeout_s
+
+    def request_body(self, marked_png: bytes, n_marks: int, instruction: str) -> dict[str, Any]:
+        image_url = "data:image/png;base64," + base64.b64encode(marked_png).decode("ascii")
+        text = f"Instruction: {instruction!r}. Marks 1 to {n_marks}. Score every mark."
+        return {
+            "model": self.model,
+            "temperature": 0,
+            "messages": [
+                {"role": "system", "content": SYSTEM_PROMPT},
+                {
+                    "role": "user",
+                    "content": [
+                        {"type": "text", "text": text},
+                        {"type": "image_url", "image_url": {"url": image_url}},
+                    ],
+                },
+            ],
+            "response_format": {
+                "type": "json_schema",
+                "json_schema": {"name": "mark_scores", "strict": True, "schema": SCORES_SCHEMA},
+            },
+        }
+
+    def score(self, rgb: np.ndarray, regions: Sequence[Region], instruction: str) -> np.ndarray:
+        import httpx
+
+        from .draw import draw_marks, encode_png
+
+        png = encode_png(draw_marks(rgb, [r.box for r in regions]))
+        headers = {"Authorization": f"Bearer {self._api_key}"} if self._api_key else {}
+        url = f"{self.base_url}/chat/completions"
+        try:
+            response = httpx.post(
+                url,
+                json=self.request_body(png, len(regions), instruction),
+                headers=headers,
+                timeout=self._timeout_s,
+            )
+        except httpx.HTTPError as exc:
+            raise GroundingError(f"chat grounder: cannot reach {url} ({exc})") from None
+        if response.status_code != 200:
+            raise GroundingError(
+                f"chat grounder: {url} answered HTTP {response.status_code}: {response.text[:200]}"
+            )
+        return parse_scores(response.json(), len(regions))
+
+
+def parse_scores(answer: Any, n_marks: int) -> np.ndarray:
+    """kappa per mark from a chat-completions answer; marks it leaves out get 0."""
+    try:
+        message = answer["choices"][0]["message"]
+        if message.get("refusal"):
+            raise GroundingError(f"chat grounder: the model refused ({message['refusal']})")
+        scores = json.loads(message["content"])["scores"]
+        kappa = np.zeros(n_marks)
+        for item in scores:
+            mark = int(item["mark"])
+            if 1 <= mark <= n_marks:
+                kappa[mark - 1] = float(np.clip(float(item["score"]), 0.0, 1.0))
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        if isinstance(exc, GroundingError):
+            raise
+        raise GroundingError(
+            f"chat grounder: answer is not {{'scores': [{{'mark', 'score'}}]}} JSON ({exc})"
+        ) from None
+    return kappa
+
+
+def ground(
+    rgb: np.ndarray,
+    instruction: str,
+    grounder: Grounder | None = None,
+    regions: Sequence[Region] | None = None,
+    ocr: bool = True,
+    max_regions: int = 20,
+) -> Grounding:
+    """Propose (unless given), read text (optional), and score every mark against the instruction."""
+    if not instruction.strip():
+        raise GroundingError("empty instruction")
+    grounder = grounder or OfflineGrounder()
+    marks = list(regions) if regions is not None else propose_regions(rgb, max_regions=max_regions)
+    if ocr:
+        marks = attach_text(marks, read_text(rgb), max_regions)
+    kappa = grounder.score(rgb, marks, instruction) if marks else np.zeros(0)
+    descriptions = grounder.describe(rgb, marks) if isinstance(grounder, OfflineGrounder) else []
+    return Grounding(
+        instruction, tuple(marks), np.asarray(kappa, dtype=float), tuple(descriptions), grounder.name
+    )
+
+
+def mark_cells(
+    regions: Sequence[Region],
+    intrinsics: Intrinsics,
+    camera_pose: CameraPose,
+    cell_size: float,
+    shape: tuple[int, int],
+) -> np.ndarray:
+    """Map cell (flat index, -1 off the map) under each mark: its box's bottom centre on the floor."""
+    if not regions:
+        return np.zeros(0, dtype=int)
+    rays = intrinsics.rays(np.array([r.foot for r in regions]))
+    on_floor = camera_pose.floor().intersect(np.zeros(3), rays)
+    return cells_of(camera_pose.to_map(on_floor), cell_size, shape)
+
+
+def kappa_by_cell(cells: np.ndarray, kappa: np.ndarray) -> dict[int, float]:
+    """{cell: kappa} for `legs_core.observation.language.kappa_map`; the best mark wins a shared cell."""
+    out: dict[int, float] = {}
+    for cell, k in zip(cells.tolist(), kappa.tolist(), strict=True):
+        if cell >= 0:
+            out[cell] = max(out.get(cell, 0.0), float(k))
+    return out
+
+
+def make_grounder(kind: str, settings: PerceptionSettings) -> Grounder:
+    """'offline', 'chat' (needs a base URL), or 'auto': chat when a base URL is set, else offline."""
+    if kind == "auto":
+        kind = "chat" if settings.vlm_base_url else "offline"
+    if kind == "offline":
+        return OfflineGrounder()
+    if kind == "chat":
+        if not settings.vlm_base_url:
+            raise GroundingError("the chat grounder needs a base URL (LEGS_VLM_BASE_URL or --base-url)")
+        return ChatGrounder(
+            settings.vlm_base_url, settings.vlm_model, settings.vlm_api_key, settings.vlm_timeout_s
+        )
+    raise GroundingError(f"unknown grounder {kind!r}; expected auto, offline or chat")
