@@ -1,0 +1,240 @@
+// The operator console: every control goes through the authenticated API.
+"use strict";
+
+const map = new MapView(document.getElementById("map"));
+const chart = new Chart(document.getElementById("chart"));
+let recording = null;
+let operator = false;
+
+function say(text, isError) {
+  const el = document.getElementById("status-line");
+  el.textContent = text;
+  el.className = isError ? "err" : "okmsg";
+}
+
+async function call(method, path, body, done) {
+  try {
+    const data = await api(method, path, body);
+    if (done) say(done);
+    return data;
+  } catch (err) {
+    say(err.message, true);
+    if (err.message.startsWith("401")) showLogin(true);
+    return null;
+  }
+}
+
+function showLogin(show) {
+  operator = !show;
+  document.getElementById("login-card").hidden = !show;
+  document.querySelectorAll("aside button:not(#stop), aside input, aside select").forEach((el) => {
+    if (!el.closest("#login-card")) el.disabled = show;
+  });
+}
+
+async function login(token) {
+  const ok = await call("POST", "/api/login", { token }, "logged in as operator");
+  showLogin(!ok);
+  return ok;
+}
+
+function onFrame(frame) {
+  if (frame.recording !== recording) { recording = frame.recording; chart.reset(maxEntropy()); refreshState(); }
+  map.setFrame(frame);
+  chart.add(frame);
+  showStats(frame);
+  if (frame.error) say(frame.error, true);
+}
+
+function maxEntropy() {
+  if (!map.scene) return 1;
+  const [W, H] = map.scene.size;
+  return Math.log(W * H - map.scene.obstacles.length);
+}
+
+async function refreshState() {
+  const state = await call("GET", "/api/session");
+  if (!state) return;
+  map.setScene(state.scene);
+  fillSelect("solver", state.solvers, state.settings.solver);
+  fillSelect("belief", state.beliefs, state.settings.belief);
+  for (const k of ["w_v", "w_g", "w_l"]) setSlider(k, state.config.fusion[k]);
+  setSlider("num_sims", state.config.planner.num_sims);
+  setSlider("interval", state.settings.step_interval_s);
+  document.getElementById("reveal").checked = state.settings.reveal_target;
+  document.getElementById("continuous").checked = state.settings.continuous;
+  setText("robot-state", `${state.robot.kind}: ${state.robot.state}`);
+  chart.maxEntropy = maxEntropy();
+  onFrameIfNew(state.frame);
+  loadRecordings();
+}
+
+function onFrameIfNew(frame) { if (!map.frame || map.frame.step !== frame.step || frame.recording !== recording) onFrame(frame); }
+
+function fillSelect(id, options, value) {
+  const el = document.getElementById(id);
+  el.innerHTML = options.map((o) => `<option${o === value ? " selected" : ""}>${o}</option>`).join("");
+}
+
+function setSlider(id, value) {
+  document.getElementById(id).value = value;
+  document.getElementById("o_" + id).textContent = value;
+}
+
+async function loadRecordings() {
+  const list = await api("GET", "/api/recordings").catch(() => []);
+  document.getElementById("recordings").innerHTML = list.slice(0, 20).map((r) =>
+    `<div>#${r.id} ${r.scene} · ${r.steps} steps · <a href="/replay/${r.id}">replay</a> · ` +
+    `<a href="/api/recordings/${r.id}?download=true">JSON</a></div>`).join("") || "no recordings yet";
+  const scenes = await api("GET", "/api/scenes").catch(() => []);
+  fillSelect("scene-select", scenes, map.scene && map.scene.name);
+}
+
+function wire() {
+  document.getElementById("colorbar").style.background = gradientCss();
+  document.getElementById("stop").onclick = () => call("POST", "/api/robot/stop", undefined, "STOPPED");
+  document.getElementById("login-form").onsubmit = (ev) => { ev.preventDefault(); login(document.getElementById("token").value); };
+  document.getElementById("instruction-form").onsubmit = async (ev) => {
+    ev.preventDefault();
+    const text = document.getElementById("instruction").value.trim();
+    if (!text) return say("type an instruction first", true);
+    const g = await call("POST", "/api/instruction", { text }, `instruction grounded: “${text}”`);
+    if (g) showKappa(g);
+  };
+  for (const [id, action] of [["run", "start"], ["pause", "pause"], ["step", "step"], ["reset", "reset"]]) {
+    document.getElementById(id).onclick = () => call("POST", "/api/session/control", { action }, `${action} ✓`);
+  }
+  document.querySelectorAll("[data-cmd]").forEach((b) => {
+    b.onclick = () => call("POST", `/api/robot/${b.dataset.cmd}`, undefined, `${b.dataset.cmd} ✓`);
+  });
+  document.querySelectorAll("#layer-tabs button").forEach((b) => {
+    b.onclick = () => {
+      document.querySelectorAll("#layer-tabs button").forEach((o) => o.classList.toggle("on", o === b));
+      map.layer = b.dataset.layer; map.draw();
+      if (operator) call("PATCH", "/api/session/settings", { layer: b.dataset.layer });
+    };
+  });
+  document.getElementById("solver").onchange = (ev) => patch({ solver: ev.target.value });
+  document.getElementById("belief").onchange = (ev) => patch({ belief: ev.target.value });
+  for (const k of ["w_v", "w_g", "w_l"]) slider(k, (v) => patch({ weights: { [k]: v } }));
+  slider("num_sims", (v) => patch({ planner: { num_sims: Math.round(v) } }));
+  slider("interval", (v) => patch({ step_interval_s: v }));
+  document.getElementById("reveal").onchange = (ev) => patch({ reveal_target: ev.target.checked }).then(refreshState);
+  document.getElementById("continuous").onchange = (ev) => patch({ continuous: ev.target.checked });
+  document.getElementById("scene-load").onclick = () =>
+    call("POST", "/api/scene/builtin", { name: document.getElementById("scene-select").value }, "scene loaded").then(refreshState);
+  document.getElementById("scene-upload").onclick = () => document.getElementById("scene-file").click();
+  document.getElementById("scene-file").onchange = (ev) => upload("/api/scene", ev.target.files[0], "scene uploaded").then(refreshState);
+  document.getElementById("gesture-upload").onclick = () => document.getElementById("gesture-file").click();
+  document.getElementById("gesture-file").onchange = (ev) => upload("/api/gesture/image", ev.target.files[0], "gesture read from the image");
+  wireRay();
+  wireTalk();
+  wireWebcam();
+}
+
+function slider(id, send) {
+  const el = document.getElementById(id);
+  el.oninput = () => { document.getElementById("o_" + id).textContent = el.value; };
+  el.onchange = () => send(parseFloat(el.value));
+}
+
+function patch(body) { return call("PATCH", "/api/session/settings", body, "settings changed"); }
+
+function upload(path, file, done) {
+  if (!file) return Promise.resolve(null);
+  const form = new FormData();
+  form.append("file", file, file.name || "upload");
+  return call("POST", path, form, done);
+}
+
+function showKappa(g) {
+  document.getElementById("kappa").innerHTML = Object.entries(g.kappa)
+    .map(([id, k]) => `<span title="${g.grounder}">${id} ${k.toFixed(2)}</span>`).join("");
+}
+
+function wireRay() {
+  const canvas = map.canvas;
+  canvas.addEventListener("pointerdown", (ev) => {
+    if (!operator || !map.scene) return;
+    const [x, y] = map.metres(ev);
+    map.draft = [x, y, x, y];
+    canvas.setPointerCapture(ev.pointerId);
+  });
+  canvas.addEventListener("pointermove", (ev) => {
+    if (!map.draft) return;
+    const [x, y] = map.metres(ev);
+    map.draft[2] = x; map.draft[3] = y; map.draw();
+  });
+  canvas.addEventListener("pointerup", async () => {
+    const d = map.draft; map.draft = null;
+    if (!d) return;
+    if (Math.hypot(d[2] - d[0], d[3] - d[1]) < 0.05) { map.draw(); return say("drag further to draw a pointing ray", true); }
+    await call("POST", "/api/gesture/ray", { origin: [d[0], d[1]], direction: [d[2] - d[0], d[3] - d[1]] }, "pointing ray added");
+  });
+}
+
+function wireTalk() {
+  const button = document.getElementById("talk");
+  let recorder = null, chunks = [];
+  const start = async () => {
+    if (!operator) return;
+    try {
+      const stream = await navigator.mediaDevices.getUserMedia({ audio: true });
+      recorder = new MediaRecorder(stream);
+      chunks = [];
+      recorder.ondataavailable = (e) => chunks.push(e.data);
+      recorder.onstop = async () => {
+        stream.getTracks().forEach((t) => t.stop());
+        const blob = new Blob(chunks, { type: recorder.mimeType || "audio/webm" });
+        const g = await upload("/api/speech", new File([blob], "speech.webm", { type: blob.type.split(";")[0] }), "speech understood");
+        if (g) { document.getElementById("instruction").value = g.transcript; showKappa(g); }
+      };
+      recorder.start();
+      button.classList.add("live"); button.textContent = "🎙 Listening… release to send";
+    } catch (err) { say(`microphone: ${err.message}`, true); }
+  };
+  const stop = () => {
+    if (recorder && recorder.state === "recording") recorder.stop();
+    button.classList.remove("live"); button.textContent = "🎙 Hold to talk";
+  };
+  button.addEventListener("pointerdown", start);
+  button.addEventListener("pointerup", stop);
+  button.addEventListener("pointerleave", stop);
+}
+
+function wireWebcam() {
+  const button = document.getElementById("webcam"), video = document.getElementById("cam");
+  let stream = null;
+  button.onclick = async () => {
+    if (!stream) {
+      try { stream = await navigator.mediaDevices.getUserMedia({ video: true }); }
+      catch (err) { return say(`camera: ${err.message}`, true); }
+      video.srcObject = stream; video.style.display = "block"; button.textContent = "📸 Snap & send";
+      return;
+    }
+    const canvas = document.createElement("canvas");
+    canvas.width = video.videoWidth; canvas.height = video.videoHeight;
+    canvas.getContext("2d").drawImage(video, 0, 0);
+    stream.getTracks().forEach((t) => t.stop()); stream = null;
+    video.style.display = "none"; button.textContent = "📷 Webcam gesture";
+    canvas.toBlob((blob) => upload("/api/gesture/image", new File([blob], "snapshot.png", { type: "image/png" }), "gesture read from the snapshot"), "image/png");
+  };
+}
+
+async function boot() {
+  wire();
+  const params = new URLSearchParams(location.search);
+  if (params.get("token")) {
+    await login(params.get("token"));
+    history.replaceState(null, "", location.pathname);
+  } else {
+    const auth = await api("GET", "/api/auth");
+    showLogin(!auth.operator);
+  }
+  await refreshState();
+  embed3d(document.getElementById("view3d"));
+  connectStream(onFrame, (up) => { const p = document.getElementById("stream-pill"); p.className = up ? "pill live" : "pill"; p.textContent = up ? "live" : "reconnecting"; });
+  setInterval(() => { if (operator) api("POST", "/api/robot/heartbeat").catch(() => {}); }, 1000);
+}
+
+boot();
