@@ -87,6 +87,7 @@ ARMS = {  # side -> (shoulder, elbow, wrist, eye) MediaPipe landmark indices
 HIPS = (23, 24)
 SHOULDERS = (11, 12)
 SOLES = (29, 30, 31, 32)  # heels and foot tips: on the floor while the person stands
+SOLE_HEIGHT_M = 0.025  # those landmarks sit on the foot, about 2-3 cm above the floor
 BODY_EDGES = (
     (11, 12),
     (11, 13),
@@ -283,7 +284,9 @@ def choose_pointing_arm(
 def anchor_world_landmarks(skeleton: Skeleton, intrinsics: Intrinsics) -> np.ndarray:
     """(33, 3) camera-frame skeleton: world landmarks plus the translation t that best projects them
     onto the pixel landmarks. With u' = (u - cx) / fx, the projection u'(Z + t_z) = X + t_x is
-    linear in t, so t solves a visibility-weighted least-squares problem."""
+    linear in t, so t solves a visibility-weighted least-squares problem. Each landmark then keeps
+    its depth but moves onto its pixel's ray: image positions are more accurate than the model's
+    metric x, y, and the apex of the cone must project onto the wrist seen in the frame."""
     uv = (skeleton.pixels - [intrinsics.cx, intrinsics.cy]) / [intrinsics.fx, intrinsics.fy]
     w = np.sqrt(np.clip(skeleton.visibility, 0.05, 1.0))
     rows_x = np.stack([np.ones_like(w), np.zeros_like(w), -uv[:, 0]], axis=1)
@@ -296,7 +299,7 @@ def anchor_world_landmarks(skeleton: Skeleton, intrinsics: Intrinsics) -> np.nda
         ]
     ) * np.concatenate([w, w])
     t = np.linalg.lstsq(a, b, rcond=None)[0]
-    return skeleton.world + t
+    return intrinsics.backproject(skeleton.pixels, skeleton.world[:, 2] + t[2])
 
 
 def lift_skeleton(
@@ -316,7 +319,7 @@ def lift_skeleton(
     lift = "floor-plane"
     if floor is not None:
         sole = points[list(SOLES)].mean(axis=0)
-        scale = -floor.offset / float(floor.normal @ sole)
+        scale = (SOLE_HEIGHT_M - floor.offset) / float(floor.normal @ sole)
         if 0.25 < scale < 4.0:  # otherwise the feet are not on this floor (cut off, or a bad pose)
             points = points * scale
     if depth is not None:
@@ -326,7 +329,8 @@ def lift_skeleton(
         lift = "depth"
     if floor is None:
         sole = points[list(SOLES)].mean(axis=0)
-        floor = Plane.through(sole, points[list(SHOULDERS)].mean(axis=0) - sole)
+        up = unit(points[list(SHOULDERS)].mean(axis=0) - sole)
+        floor = Plane.through(sole - SOLE_HEIGHT_M * up, up)
     return points, floor, lift
 
 
