@@ -170,7 +170,8 @@ def test_settings_change_live_and_weights_rebuild_the_belief(client):
     assert body["config"]["fusion"]["w_l"] == 0.0 and body["config"]["planner"]["num_sims"] == 300
     assert body["settings"]["solver"] == "heuristic" and body["settings"]["layer"] == "language"
     f = frame(client)
-    assert f["entropy"] == pytest.approx(np.log(93)) > informed  # uniform again: language no longer counts
+    assert f["entropy"] == pytest.approx(np.log(93))  # uniform again: the language evidence no longer counts
+    assert informed < np.log(93) - 0.01
     assert f["solver"] == "heuristic" and f["layer"] == "language"
     client.patch("/api/session/settings", json={"weights": {"w_l": 1.0}}, headers=AUTH)
     assert frame(client)["entropy"] == pytest.approx(informed, abs=1e-6)
