@@ -15,7 +15,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -108,7 +108,6 @@ class RobotHealth:
     battery: float | None = None
     last_error: str | None = None
     pause_reason: str | None = None
-    extra: dict[str, str] = field(default_factory=dict)
 
 
 StateListener = Callable[[BridgeState, str | None], None]

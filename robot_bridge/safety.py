@@ -120,6 +120,7 @@ class SupervisedRobot(ABC):
         self._lock = threading.RLock()
         self._state = BridgeState.DISCONNECTED
         self._pause_reason: str | None = None
+        self._pauses = 0  # how often pause() ran: a resume() that overlaps one must not win
         self._last_error: str | None = None
         self._listeners: list[StateListener] = []
         self._last_heartbeat = time.monotonic()
@@ -170,6 +171,7 @@ class SupervisedRobot(ABC):
         """Enter PAUSED (first reason wins), cancel all motion and send the robot's stop."""
         changed = False
         with self._lock:
+            self._pauses += 1
             if self._state is BridgeState.READY:
                 self._state, self._pause_reason, changed = BridgeState.PAUSED, reason, True
         if self._queue is not None:
@@ -180,21 +182,29 @@ class SupervisedRobot(ABC):
             self._notify()
 
     def resume(self) -> None:
-        """Leave PAUSED once the fault is gone. Raises RobotError (staying PAUSED) otherwise."""
+        """Leave PAUSED once the fault is gone. Raises RobotError (staying PAUSED) otherwise.
+
+        Holds no lock while it talks to the robot, so that a STOP during resume() goes through,
+        and a STOP or fault during resume() keeps the robot PAUSED.
+        """
         with self._lock:
-            if self._state is not BridgeState.PAUSED:
-                if self._state is BridgeState.DISCONNECTED:
-                    raise RobotError("cannot resume: not connected")
+            if self._state is BridgeState.DISCONNECTED:
+                raise RobotError("cannot resume: not connected")
+            if self._state is BridgeState.READY:
                 return
-            try:
-                self._clear_faults()
-                reason = self._check_faults()
-            except RobotError as exc:
-                self._last_error = str(exc)
-                raise
-            if reason is not None:
-                self._last_error = reason
-                raise RobotError(f"cannot resume: {reason}")
+            pauses = self._pauses
+        try:
+            self._clear_faults()
+            reason = self._check_faults()
+        except RobotError as exc:
+            self._last_error = str(exc)
+            raise
+        if reason is not None:
+            self._last_error = reason
+            raise RobotError(f"cannot resume: {reason}")
+        with self._lock:
+            if self._pauses != pauses or self._state is not BridgeState.PAUSED:
+                raise RobotError("cannot resume: stopped again while resuming")
             self._last_heartbeat = time.monotonic()
             self._state, self._pause_reason = BridgeState.READY, None
         self._notify()

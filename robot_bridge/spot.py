@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import cv2
+import grpc
 import numpy as np
 from bosdyn.api import basic_command_pb2, image_pb2, robot_command_pb2, robot_state_pb2
 from bosdyn.client import create_standard_sdk
@@ -43,6 +44,7 @@ from bosdyn.client.robot_command import (
     blocking_stand,
 )
 from bosdyn.client.robot_state import RobotStateClient
+from bosdyn.client.sdk import Sdk
 
 from legs_core.domain import Action, transition
 from legs_core.world import World
@@ -90,6 +92,16 @@ class SpotSettings:
     register_estop: bool = True
     estop_timeout: float = 9.0
     safety: SafetySettings = field(default_factory=lambda: SafetySettings(watchdog_period=0.2))
+
+    def __post_init__(self) -> None:
+        if not 0 < self.command_horizon <= 2.0:
+            raise RobotError("Spot settings: command_horizon must be in (0, 2] seconds, "
+                             f"not {self.command_horizon:g}")
+        if not 0 < self.resend_period < self.command_horizon:
+            raise RobotError("Spot settings: resend_period must be in (0, command_horizon), "
+                             f"not {self.resend_period:g}")
+        if self.pose_frame not in ("odom", "vision"):
+            raise RobotError(f"Spot settings: pose_frame must be 'odom' or 'vision', not {self.pose_frame!r}")
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> SpotSettings:
@@ -170,6 +182,7 @@ class SpotRobot(SupervisedRobot):
         self._world = world
         self._start_pose = anchor or map_pose_of(world, world.robot)
         self._map_T_odom = SE2()
+        self._sdk: Sdk | None = None
         self._robot: SdkRobot | None = None
         self._lease_keepalive: LeaseKeepAlive | None = None
         self._estop_keepalive: EstopKeepAlive | None = None
@@ -178,24 +191,16 @@ class SpotRobot(SupervisedRobot):
 
     # --- connect / close -------------------------------------------------------------------
     def connect(self) -> None:
-        """Authenticate, sync time, take estop + lease, power on, stand, anchor the pose."""
-        s = self.settings
-        with sdk_errors("connect"):
-            sdk = create_standard_sdk(s.client_name, cert_resource_glob=s.ca_path)
-            self._robot = robot = sdk.create_robot(s.host)
-            if s.port is not None:
-                robot.update_secure_channel_port(s.port)
-            for authority in _BOOTSTRAP_AUTHORITIES:
-                robot.ensure_secure_channel(authority, options=list(_BACKOFF_OPTIONS))
-            robot.authenticate(s.username, s.password, timeout=s.rpc_timeout * 4)
-            robot.time_sync.wait_for_sync(timeout_sec=10)
-            self._connected = True
-            if s.register_estop:
-                self._start_estop()
-            self._start_lease()
-            robot.power_on(timeout_sec=20, update_frequency=10)
-            blocking_stand(self._client(RobotCommandClient), timeout_sec=10, update_frequency=10)
-        self.set_anchor(self._start_pose)
+        """Authenticate, sync time, take estop + lease, power on, stand, anchor the pose.
+
+        On failure everything already started is shut down again and the error is raised.
+        """
+        try:
+            self._bring_up()
+            self.set_anchor(self._start_pose)
+        except BaseException:
+            self._teardown()
+            raise
         self._start_supervision()
 
     def close(self) -> None:
@@ -208,12 +213,36 @@ class SpotRobot(SupervisedRobot):
                 step()
             except (RobotError, SdkError) as exc:
                 _LOG.warning("shutdown step %s failed: %s", step.__name__, exc)
+        self._teardown()
+
+    def _bring_up(self) -> None:
+        s = self.settings
+        with sdk_errors("connect"):
+            self._sdk = create_standard_sdk(s.client_name, cert_resource_glob=s.ca_path)
+            self._robot = robot = self._sdk.create_robot(s.host)
+            if s.port is not None:
+                robot.update_secure_channel_port(s.port)
+            for authority in _BOOTSTRAP_AUTHORITIES:
+                robot.ensure_secure_channel(authority, options=list(_BACKOFF_OPTIONS))
+            robot.authenticate(s.username, s.password, timeout=s.rpc_timeout * 4)
+            robot.time_sync.wait_for_sync(timeout_sec=10)
+            self._connected = True
+            if s.register_estop:
+                self._start_estop()
+            self._start_lease()
+            robot.power_on(timeout_sec=20, update_frequency=10)
+            blocking_stand(self._client(RobotCommandClient), timeout_sec=10, update_frequency=10)
+
+    def _teardown(self) -> None:
+        """Stop the keep-alives (returning the lease), time sync and token threads; drop the robot."""
         for keepalive in (self._lease_keepalive, self._estop_keepalive):
             if keepalive is not None:
                 keepalive.shutdown()
-        self._robot.time_sync.stop()
-        self._robot.shutdown()
-        self._robot, self._lease_keepalive, self._estop_keepalive = None, None, None
+        if self._sdk is not None:
+            self._sdk.clear_robots()
+        # The channels close when the last reference goes; closing them here would race gRPC's
+        # connectivity poller that _wait_for_channels may have started.
+        self._sdk, self._robot, self._lease_keepalive, self._estop_keepalive = None, None, None, None
         self._connected, self._last_state = False, None
 
     def _start_estop(self) -> None:
@@ -289,6 +318,7 @@ class SpotRobot(SupervisedRobot):
     def _clear_faults(self) -> None:
         if not self._connected:
             raise RobotDisconnected("cannot resume: the robot does not answer")
+        self._wait_for_channels(timeout=2 * self.settings.rpc_timeout)
         if not self._owns_lease():
             with sdk_errors("reacquire lease"):
                 try:
@@ -395,6 +425,14 @@ class SpotRobot(SupervisedRobot):
         _LOG.info("Spot answers again; staying paused until the operator resumes")
         self._connected = True
         self._sdk_robot().start_time_sync()
+
+    def _wait_for_channels(self, timeout: float) -> None:
+        """Wait until every service channel is connected again (each reconnects on its own)."""
+        for authority, channel in list(self._sdk_robot().channels_by_authority.items()):
+            try:
+                grpc.channel_ready_future(channel).result(timeout=timeout)
+            except grpc.FutureTimeoutError as exc:
+                raise RobotDisconnected(f"cannot resume: {authority} does not answer") from exc
 
     def _sit_now(self) -> None:
         with sdk_errors("sit"):

@@ -303,3 +303,22 @@ def test_se2_composes_and_inverts():
     np.testing.assert_allclose(ab.matrix(), a.matrix() @ b.matrix(), atol=1e-12)
     identity = a * a.inverse()
     assert (identity.x, identity.y, identity.yaw) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+
+
+def test_connect_refuses_a_lease_held_by_someone_else_and_cleans_up(fake_spot, test_ca, kitchen):
+    fake_spot.steal_lease("tablet")
+    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca, estop_timeout=0.6))
+    with pytest.raises(LeaseLost, match="held by another client"):
+        robot.connect()
+    assert fake_spot.lease_owner.client_name == "tablet" and not fake_spot.motors_on
+    check_ins = fake_spot.calls.count("EstopCheckIn")
+    time.sleep(0.8)  # the estop keep-alive (every 0.2 s) was shut down with the failed connect
+    assert fake_spot.calls.count("EstopCheckIn") == check_ins
+    assert robot.state is BridgeState.DISCONNECTED and not robot.health().connected
+
+
+@pytest.mark.parametrize(("field", "value"), [("command_horizon", 5.0), ("resend_period", 1.0),
+                                              ("pose_frame", "gps")])
+def test_unsafe_settings_are_refused(field, value):
+    with pytest.raises(RobotError, match=field):
+        SpotSettings("h", "u", "p", **{field: value})
