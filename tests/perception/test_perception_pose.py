@@ -5,7 +5,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from perception_synthetic import CAMERA, CUPS, INTRINSICS, PERSON_FEET, cup_pixels, person_landmarks, skeleton_of
+from perception_synthetic import (
+    CAMERA,
+    CUPS,
+    INTRINSICS,
+    PERSON_FEET,
+    cup_pixels,
+    person_landmarks,
+    skeleton_of,
+)
 
 from legs_core.config import GestureConfig
 from legs_core.observation.gesture import angle_between
