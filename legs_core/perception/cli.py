@@ -21,7 +21,7 @@ USER_ERRORS: tuple[type[Exception], ...] = (ValueError, OSError)  # each module'
 
 
 def main_gesture(argv: Sequence[str]) -> int:
-    """`legs gesture IMAGE [--intrinsics K] [--camera-pose T] [--candidates u,v ...] [--json] [--annotate OUT]`."""
+    """`legs gesture IMAGE [--intrinsics K] [--candidates U,V ...] [--json] [--annotate F]`"""
     parser = argparse.ArgumentParser(
         prog="legs gesture", description="Pointing gesture and cone from a frame."
     )

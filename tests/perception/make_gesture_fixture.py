@@ -25,7 +25,9 @@ CUP_SIZE = np.array([0.10, 0.10, 0.12])  # metres: width, depth, height
 
 def cup_box(centre: np.ndarray) -> list[float]:
     """[x, y, w, h] in fixture pixels of a cup standing at `centre` on the floor."""
-    corners = np.array([[dx, dy, dz] for dx in (-0.5, 0.5) for dy in (-0.5, 0.5) for dz in (0.0, 1.0)]) * CUP_SIZE
+    corners = (
+        np.array([[dx, dy, dz] for dx in (-0.5, 0.5) for dy in (-0.5, 0.5) for dz in (0.0, 1.0)]) * CUP_SIZE
+    )
     px = INTRINSICS.project(CAMERA.to_camera(centre + corners)) * SCALE
     x0, y0 = px.min(axis=0)
     x1, y1 = px.max(axis=0)
@@ -39,8 +41,13 @@ def render(pixels: np.ndarray | None, boxes: list[list[float]]) -> np.ndarray:
         cv2.rectangle(frame, (int(x), int(y)), (int(x + w), int(y + h)), (40, 60, 200), -1)
     if pixels is not None:
         for a, b in BODY_EDGES:
-            cv2.line(frame, tuple(np.round(pixels[a]).astype(int)), tuple(np.round(pixels[b]).astype(int)),
-                     (30, 30, 30), 3)
+            cv2.line(
+                frame,
+                tuple(np.round(pixels[a]).astype(int)),
+                tuple(np.round(pixels[b]).astype(int)),
+                (30, 30, 30),
+                3,
+            )
     return frame
 
 
@@ -57,10 +64,19 @@ def main() -> None:
         pixels = skeleton.pixels * SCALE + rng.normal(0.0, 1.5, skeleton.pixels.shape)
         name = f"images/point_{i:02d}.png"
         cv2.imwrite(str(OUT / name), render(pixels, boxes)[:, :, ::-1])
-        samples.append({"image": name, "bbox": boxes[target], "phrase": "that cup",
-                         "condition": CONDITIONS[i % 4],
-                         "landmarks": {"pixels": np.round(pixels, 2).tolist(), "visibility": [1.0] * 33,
-                                       "image_size": [640, 360]}})
+        samples.append(
+            {
+                "image": name,
+                "bbox": boxes[target],
+                "phrase": "that cup",
+                "condition": CONDITIONS[i % 4],
+                "landmarks": {
+                    "pixels": np.round(pixels, 2).tolist(),
+                    "visibility": [1.0] * 33,
+                    "image_size": [640, 360],
+                },
+            }
+        )
     for i in range(2):
         name = f"images/empty_{i:02d}.png"
         cv2.imwrite(str(OUT / name), render(None, boxes)[:, :, ::-1])

@@ -17,7 +17,9 @@ from legs_core.perception.pose import Skeleton
 INTRINSICS = Intrinsics(900.0, 900.0, 640.0, 360.0, 1280, 720)
 CAMERA = CameraPose.looking_at(np.array([2.5, -1.0, 2.2]), np.array([2.5, 3.0, 0.6]))
 PERSON_FEET = np.array([2.5, 3.2])
-CUPS = np.array([[1.4, 1.9, 0.0], [2.1, 1.5, 0.0], [2.9, 1.5, 0.0], [3.6, 1.9, 0.0]])  # map frame, on the floor
+CUPS = np.array(
+    [[1.4, 1.9, 0.0], [2.1, 1.5, 0.0], [2.9, 1.5, 0.0], [3.6, 1.9, 0.0]]
+)  # map frame, on the floor
 
 
 def person_landmarks(feet: np.ndarray, target: np.ndarray | None, arm: str = "right") -> np.ndarray:

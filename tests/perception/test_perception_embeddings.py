@@ -7,7 +7,9 @@ from legs_core.perception.embeddings import LexicalEmbedder, MiniLMEmbedder, con
 
 
 def test_lexical_similarity_prefers_shared_content_words() -> None:
-    kappa = similarity("find the red cups", ["red ceramic cup", "green bottle", "red book"], LexicalEmbedder())
+    kappa = similarity(
+        "find the red cups", ["red ceramic cup", "green bottle", "red book"], LexicalEmbedder()
+    )
     assert kappa.shape == (3,)
     assert kappa[0] > kappa[2] > kappa[1] == 0.0
     assert np.all((kappa >= 0) & (kappa <= 1))

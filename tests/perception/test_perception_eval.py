@@ -28,7 +28,10 @@ def test_fixture_loads_with_landmarks_and_boxes() -> None:
 
 def test_gesture_evaluation_on_the_fixture() -> None:
     evaluation = evaluate_gesture(load_samples(FIXTURE), GestureConfig())
-    assert (evaluation.n_detected, evaluation.n_samples) == (10, 12)  # MediaPipe finds nobody in the empty frames
+    assert (evaluation.n_detected, evaluation.n_samples) == (
+        10,
+        12,
+    )  # MediaPipe finds nobody in the empty frames
     rows = {row.representation: row for row in evaluation.rows}
     assert list(rows) == ["eye", "nose", "shoulder", "elbow", "cone"]
     for row in rows.values():
@@ -58,9 +61,11 @@ def test_eval_gesture_command_json(capsys) -> None:
 
 
 def test_dataset_errors_are_named(tmp_path: Path, capsys) -> None:
-    with pytest.raises(DatasetError, match="no annotations.json"):
+    with pytest.raises(DatasetError, match=r"no annotations\.json"):
         load_samples(tmp_path)
-    (tmp_path / "annotations.json").write_text(json.dumps({"samples": [{"image": "a.png", "bbox": [1, 2, 0, 4]}]}))
+    (tmp_path / "annotations.json").write_text(
+        json.dumps({"samples": [{"image": "a.png", "bbox": [1, 2, 0, 4]}]})
+    )
     with pytest.raises(DatasetError, match="width and height must be positive"):
         load_samples(tmp_path)
     assert main_eval_gesture(["--dataset", str(tmp_path / "missing")]) == 2

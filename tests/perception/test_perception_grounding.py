@@ -33,7 +33,7 @@ def scene(objects: list[tuple[tuple[int, int], tuple[int, int, int]]], size=(640
     """A plain room: wall, floor, and filled discs (centre, RGB colour) of radius 26 px."""
     width, height = size
     rgb = np.full((height, width, 3), (226, 222, 214), np.uint8)
-    rgb[int(height * 0.55):] = (150, 142, 128)
+    rgb[int(height * 0.55) :] = (150, 142, 128)
     for centre, colour in objects:
         cv2.circle(rgb, centre, 26, colour, -1)
     return rgb
@@ -92,11 +92,22 @@ class _FakeVLM(BaseHTTPRequestHandler):
 
     def do_POST(self) -> None:
         body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        self.server.requests.append({"path": self.path, "auth": self.headers.get("Authorization"), "body": body})
+        self.server.requests.append(
+            {"path": self.path, "auth": self.headers.get("Authorization"), "body": body}
+        )
         status, content = self.server.reply
-        payload = {"id": "cmpl-1", "object": "chat.completion", "model": body.get("model"),
-                   "choices": [{"index": 0, "finish_reason": "stop",
-                                "message": {"role": "assistant", "content": content, "refusal": None}}]}
+        payload = {
+            "id": "cmpl-1",
+            "object": "chat.completion",
+            "model": body.get("model"),
+            "choices": [
+                {
+                    "index": 0,
+                    "finish_reason": "stop",
+                    "message": {"role": "assistant", "content": content, "refusal": None},
+                }
+            ],
+        }
         data = json.dumps(payload if status == 200 else {"error": {"message": "overloaded"}}).encode()
         self.send_response(status)
         self.send_header("Content-Type", "application/json")
@@ -126,8 +137,11 @@ def _base_url(server: ThreadingHTTPServer) -> str:
 
 def test_chat_grounder_sends_marked_image_and_reads_structured_scores(vlm_server) -> None:
     rgb = scene([((150, 380), BLUE), ((330, 380), RED), ((500, 380), BLUE)])
-    regions = [Region((124, 354, 176, 406), 2704.0, BLUE), Region((304, 354, 356, 406), 2704.0, RED),
-               Region((474, 354, 526, 406), 2704.0, BLUE)]
+    regions = [
+        Region((124, 354, 176, 406), 2704.0, BLUE),
+        Region((304, 354, 356, 406), 2704.0, RED),
+        Region((474, 354, 526, 406), 2704.0, BLUE),
+    ]
     grounder = ChatGrounder(_base_url(vlm_server), "gpt-4o", api_key="sk-test", timeout_s=10)
     result = ground(rgb, "the red cup", grounder, regions=regions, ocr=False)
     np.testing.assert_allclose(result.kappa, [0.2, 0.9, 0.0])  # mark 3 unscored -> 0
@@ -149,11 +163,14 @@ def test_chat_grounder_sends_marked_image_and_reads_structured_scores(vlm_server
     assert np.abs(marked[:, :, ::-1].astype(int) - rgb.astype(int)).sum() > 0  # marks drawn on it
 
 
-@pytest.mark.parametrize("reply, message", [
-    ((500, ""), "HTTP 500"),
-    ((200, "not json at all"), "is not"),
-    ((200, json.dumps({"marks": []})), "is not"),
-])
+@pytest.mark.parametrize(
+    "reply, message",
+    [
+        ((500, ""), "HTTP 500"),
+        ((200, "not json at all"), "is not"),
+        ((200, json.dumps({"marks": []})), "is not"),
+    ],
+)
 def test_chat_grounder_errors_are_named(vlm_server, reply, message) -> None:
     vlm_server.reply = reply
     grounder = ChatGrounder(_base_url(vlm_server), "m")
@@ -173,8 +190,20 @@ def test_ground_command_with_the_chat_grounder(vlm_server, tmp_path: Path, capsy
     image = tmp_path / "scene.png"
     cv2.imwrite(str(image), rgb[:, :, ::-1])
     out = tmp_path / "marks.png"
-    code = main_ground([str(image), "the red cup", "--grounder", "chat", "--base-url", _base_url(vlm_server),
-                        "--no-ocr", "--json", "--annotate", str(out)])
+    code = main_ground(
+        [
+            str(image),
+            "the red cup",
+            "--grounder",
+            "chat",
+            "--base-url",
+            _base_url(vlm_server),
+            "--no-ocr",
+            "--json",
+            "--annotate",
+            str(out),
+        ]
+    )
     assert code == 0
     report = json.loads(capsys.readouterr().out)
     assert report["grounder"] == "chat" and report["best_mark"] == 2
@@ -186,7 +215,7 @@ def test_marks_map_to_cells_through_the_camera() -> None:
     camera = CameraPose.looking_at(np.array([2.5, 0.0, 1.5]), np.array([2.5, 3.0, 0.0]))
     feet = np.array([[1.2, 2.3, 0.0], [3.7, 3.6, 0.0], [2.5, 30.0, 0.0]])  # the last one is off the map
     pixels = k.project(camera.to_camera(feet))
-    regions = [Region((int(u) - 10, int(v) - 30, int(u) + 10, int(round(v))), 600.0, RED) for u, v in pixels]
+    regions = [Region((int(u) - 10, int(v) - 30, int(u) + 10, round(v)), 600.0, RED) for u, v in pixels]
     cells = mark_cells(regions, k, camera, cell_size=1.0, shape=(5, 5))
     assert cells.tolist() == [2 * 5 + 1, 3 * 5 + 3, -1]
     assert kappa_by_cell(cells, np.array([0.7, 0.2, 0.9])) == {11: 0.7, 18: 0.2}
@@ -197,8 +226,14 @@ def test_eval_grounding_on_a_generated_dataset(tmp_path: Path) -> None:
     for seed in range(3):
         rgb, red = red_among_blue(seed)
         cv2.imwrite(str(tmp_path / f"{seed}.png"), rgb[:, :, ::-1])
-        samples.append({"image": f"{seed}.png", "bbox": [red[0] - 26, red[1] - 26, 52, 52],
-                        "phrase": "the red cup", "condition": "attribute"})
+        samples.append(
+            {
+                "image": f"{seed}.png",
+                "bbox": [red[0] - 26, red[1] - 26, 52, 52],
+                "phrase": "the red cup",
+                "condition": "attribute",
+            }
+        )
     (tmp_path / "annotations.json").write_text(json.dumps({"samples": samples}))
     rows = evaluate_grounding(load_samples(tmp_path), OfflineGrounder(LexicalEmbedder()), ocr=False)
     by_condition = {r.condition: r for r in rows}

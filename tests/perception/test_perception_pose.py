@@ -128,10 +128,28 @@ def test_real_frames_point_from_the_wrist_to_the_floor(frame: Path) -> None:
 def test_gesture_command_writes_json_and_the_annotated_frame(tmp_path: Path, capsys) -> None:
     out = tmp_path / "annotated.png"
     pose = tmp_path / "pose.json"
-    pose.write_text(json.dumps({"matrix": CameraPose.looking_at(np.array([0, 0, 2.5]), np.array([0, 4, 0])).matrix.tolist()}))
-    code = main_gesture([str(FRAMES[0]), "--intrinsics", str(POINTING_DATA / "intrinsics.json"), "--json",
-                         "--candidates", "425,520", "592,487", "760,478", "931,515", "--annotate", str(out),
-                         "--camera-pose", str(pose)])
+    pose.write_text(
+        json.dumps(
+            {"matrix": CameraPose.looking_at(np.array([0, 0, 2.5]), np.array([0, 4, 0])).matrix.tolist()}
+        )
+    )
+    code = main_gesture(
+        [
+            str(FRAMES[0]),
+            "--intrinsics",
+            str(POINTING_DATA / "intrinsics.json"),
+            "--json",
+            "--candidates",
+            "425,520",
+            "592,487",
+            "760,478",
+            "931,515",
+            "--annotate",
+            str(out),
+            "--camera-pose",
+            str(pose),
+        ]
+    )
     assert code == 0
     report = json.loads(capsys.readouterr().out)
     assert report["result"] == "pointing"
