@@ -156,6 +156,8 @@ class MapView {
 /** Entropy, max belief and target belief over the steps, on one small canvas. */
 class Chart {
   constructor(canvas) { this.canvas = canvas; this.points = []; this.maxEntropy = 1; }
+  /** Points from the session's history: [step, entropy, max belief, target belief or null]. */
+  load(history) { this.points = (history || []).map(([step, h, m, t]) => ({ step, h, m, t })); this.draw(); }
   reset(maxEntropy) { this.points = []; this.maxEntropy = maxEntropy || 1; this.draw(); }
   add(frame) {
     const last = this.points[this.points.length - 1];

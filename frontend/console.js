@@ -9,7 +9,7 @@ let operator = false;
 function say(text, isError) {
   const el = document.getElementById("status-line");
   el.textContent = text;
-  el.className = isError ? "err" : "okmsg";
+  el.className = "statusline " + (isError ? "err" : "okmsg");
 }
 
 async function call(method, path, body, done) {
@@ -65,6 +65,7 @@ async function refreshState() {
   document.getElementById("continuous").checked = state.settings.continuous;
   setText("robot-state", `${state.robot.kind}: ${state.robot.state}`);
   chart.maxEntropy = maxEntropy();
+  chart.load(state.history);
   onFrameIfNew(state.frame);
   loadRecordings();
 }
@@ -190,12 +191,12 @@ function wireTalk() {
         if (g) { document.getElementById("instruction").value = g.transcript; showKappa(g); }
       };
       recorder.start();
-      button.classList.add("live"); button.textContent = "🎙 Listening… release to send";
+      button.classList.add("live"); button.textContent = "● Listening… release to send";
     } catch (err) { say(`microphone: ${err.message}`, true); }
   };
   const stop = () => {
     if (recorder && recorder.state === "recording") recorder.stop();
-    button.classList.remove("live"); button.textContent = "🎙 Hold to talk";
+    button.classList.remove("live"); button.textContent = "● Hold to talk";
   };
   button.addEventListener("pointerdown", start);
   button.addEventListener("pointerup", stop);
@@ -209,14 +210,14 @@ function wireWebcam() {
     if (!stream) {
       try { stream = await navigator.mediaDevices.getUserMedia({ video: true }); }
       catch (err) { return say(`camera: ${err.message}`, true); }
-      video.srcObject = stream; video.style.display = "block"; button.textContent = "📸 Snap & send";
+      video.srcObject = stream; video.style.display = "block"; button.textContent = "◉ Snap & send";
       return;
     }
     const canvas = document.createElement("canvas");
     canvas.width = video.videoWidth; canvas.height = video.videoHeight;
     canvas.getContext("2d").drawImage(video, 0, 0);
     stream.getTracks().forEach((t) => t.stop()); stream = null;
-    video.style.display = "none"; button.textContent = "📷 Webcam gesture";
+    video.style.display = "none"; button.textContent = "◉ Webcam gesture";
     canvas.toBlob((blob) => upload("/api/gesture/image", new File([blob], "snapshot.png", { type: "image/png" }), "gesture read from the snapshot"), "image/png");
   };
 }

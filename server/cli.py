@@ -9,7 +9,7 @@ from pathlib import Path
 
 from legs_core.config import LegsConfig
 from legs_core.world import SceneError, World, load_scene
-from robot_bridge import Robot
+from robot_bridge import Robot, RobotError
 
 from .app import ServerSettings, create_app
 from .auth import new_token
@@ -31,9 +31,9 @@ def _parser() -> argparse.ArgumentParser:
         "--robot", choices=["sim", "spot"], default="sim", help="the robot to drive (default: sim)"
     )
     p.add_argument(
-        "--spot-address",
-        default=os.environ.get("LEGS_SPOT_ADDRESS"),
-        help="Spot's address (or LEGS_SPOT_ADDRESS); credentials from BOSDYN_CLIENT_USERNAME/PASSWORD",
+        "--spot-host",
+        help="Spot's address (overrides SPOT_HOST); SPOT_USERNAME, SPOT_PASSWORD, SPOT_PORT, SPOT_CA as in "
+        "robot_bridge.spot",
     )
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (0.0.0.0 for every interface)")
     p.add_argument("--port", type=int, default=8000, help="console and API port (default 8000)")
@@ -65,8 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def robot_factory(kind: str, spot_address: str | None) -> RobotFactory:
-    """How the session makes its robot for a world."""
+def robot_factory(kind: str, spot_host: str | None) -> RobotFactory:
+    """How the session makes its robot for a world: SimRobot, or SpotRobot from SPOT_* settings."""
     if kind == "sim":
         from robot_bridge import SimRobot
 
@@ -75,15 +75,17 @@ def robot_factory(kind: str, spot_address: str | None) -> RobotFactory:
 
         return make_sim
     try:
-        from robot_bridge import spot
+        from robot_bridge.spot import SpotRobot, SpotSettings
     except ImportError as exc:
-        raise SystemExit(f"error: --robot spot needs the Spot extra (bosdyn-client): {exc}") from None
-    if not spot_address:
-        raise SystemExit("error: --robot spot needs --spot-address (or LEGS_SPOT_ADDRESS)")
+        raise SystemExit(f"error: --robot spot needs the Spot SDK (bosdyn-client): {exc}") from None
+    try:
+        env = {**os.environ, **({"SPOT_HOST": spot_host} if spot_host else {})}
+        spot_settings = SpotSettings.from_env(env)
+    except RobotError as exc:
+        raise SystemExit(f"error: {exc}") from None
 
     def make_spot(world: World) -> Robot:
-        robot: Robot = spot.SpotRobot.from_env(world, spot_address)
-        return robot
+        return SpotRobot(world, spot_settings)
 
     return make_spot
 
@@ -117,7 +119,7 @@ def main_serve(argv: list[str]) -> int:
     )
     settings = ServerSettings(
         world=world,
-        robot_factory=robot_factory(args.robot, args.spot_address),
+        robot_factory=robot_factory(args.robot, args.spot_host),
         robot_kind=args.robot,
         token=token,
         database=args.db,

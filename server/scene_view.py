@@ -25,6 +25,7 @@ from .stream import Frame, dequantise
 
 PIXELS_PER_CELL = 16
 TARGET_GOLD = (255, 196, 0)
+_STEP_SCALES: dict[str, Any] = {"x": {"time": False}}  # x is the step number, not a time
 
 
 def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
@@ -114,13 +115,14 @@ class SceneView:
             ({"label": "step"}, {"label": "entropy (nats)", "stroke": "#2859c5", "width": 2}),
             title="Entropy",
             aspect=2.2,
+            scales=_STEP_SCALES,
         )
         self._maxb = gui.add_uplot(
             empty,
             ({"label": "step"}, {"label": "max belief", "stroke": "#c5283d", "width": 2}),
             title="Max belief",
             aspect=2.2,
-            scales={"y": {"auto": False, "range": [0, 1]}},
+            scales={**_STEP_SCALES, "y": {"auto": False, "range": [0, 1]}},
         )
         self._target = gui.add_uplot(
             empty,
@@ -128,7 +130,7 @@ class SceneView:
             title="Target belief",
             aspect=2.2,
             visible=False,
-            scales={"y": {"auto": False, "range": [0, 1]}},
+            scales={**_STEP_SCALES, "y": {"auto": False, "range": [0, 1]}},
         )
         self._camera = gui.add_image(np.full((120, 160, 3), 230, dtype=np.uint8), label="Robot camera")
 
@@ -241,7 +243,7 @@ class SceneView:
         self._target_ring = scene.add_cylinder(
             "/target", radius=0.22, height=0.02, color=TARGET_GOLD, visible=False
         )
-        self.server.initial_camera.position = (size[0] / 2, -size[1] * 0.55, max(size) * 1.05)
+        self.server.initial_camera.position = (size[0] * 0.5, -size[1] * 0.3, max(size) * 0.85)
         self.server.initial_camera.look_at = (size[0] / 2, size[1] / 2, 0.0)
         for client in self.server.get_clients().values():
             client.camera.position = self.server.initial_camera.position

@@ -305,10 +305,16 @@ class Session:
                 "last_error": health.last_error if health else None,
             },
             "frame": self.frame().data,
+            "history": self.history(),
             "solvers": sorted(PLANNERS),
             "beliefs": list(BELIEFS),
             "layers": list(LAYERS),
         }
+
+    def history(self) -> list[list[float | None]]:
+        """[step, entropy, max belief, target belief] per step; the target's only when revealed."""
+        reveal = self.settings.reveal_target
+        return [[step, h, m, t if reveal else None] for step, h, m, t in self.episode.history]
 
     # --- internals -------------------------------------------------------------------------
     def _robot(self) -> Robot:

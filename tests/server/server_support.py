@@ -31,10 +31,9 @@ def make_settings(tmp_path: Path, **loop: object) -> ServerSettings:
     )
 
 
-
 def frame(client: TestClient) -> dict:
     return client.get("/api/session").json()["frame"]
 
 
-def app_for(tmp_path: Path, **loop: object):  # noqa: ANN201
+def app_for(tmp_path: Path, **loop: object):
     return create_app(make_settings(tmp_path, **loop))

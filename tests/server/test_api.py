@@ -9,11 +9,9 @@ import time
 import numpy as np
 import pytest
 import yaml
-from fastapi.testclient import TestClient
+from server_support import AUTH, TOKEN, frame
 
 from server.stream import dequantise
-
-from server_support import AUTH, TOKEN, frame
 
 MUTATING = [
     ("post", "/api/session/control", {"action": "start"}),
@@ -71,8 +69,17 @@ def test_healthz_and_pages(client):
         assert response.status_code == 200 and marker in response.text
     assert client.get("/static/console.js").status_code == 200
     paths = client.get("/openapi.json").json()["paths"]
-    for path in ["/api/instruction", "/api/speech", "/api/gesture/ray", "/api/gesture/image", "/api/session/control",
-                 "/api/session/settings", "/api/robot/{command}", "/api/scene", "/api/recordings/{recording_id}"]:
+    for path in [
+        "/api/instruction",
+        "/api/speech",
+        "/api/gesture/ray",
+        "/api/gesture/image",
+        "/api/session/control",
+        "/api/session/settings",
+        "/api/robot/{command}",
+        "/api/scene",
+        "/api/recordings/{recording_id}",
+    ]:
         assert path in paths
     assert client.get("/api/view").json() == {"viser_port": None}
 
@@ -102,8 +109,9 @@ def test_instruction_moves_belief_onto_the_three_red_cups(client):
     assert frame(client)["instruction"] == "the red cup"
 
 
-@pytest.mark.parametrize(("body", "field"), [({}, "text"), ({"text": ""}, "text"), ({"txt": "cup"}, "text"),
-                                             ({"text": 5}, "text")])
+@pytest.mark.parametrize(
+    ("body", "field"), [({}, "text"), ({"text": ""}, "text"), ({"txt": "cup"}, "text"), ({"text": 5}, "text")]
+)
 def test_malformed_instruction_is_422_naming_the_field(client, body, field):
     response = client.post("/api/instruction", json=body, headers=AUTH)
     assert response.status_code == 422
@@ -112,7 +120,9 @@ def test_malformed_instruction_is_422_naming_the_field(client, body, field):
 
 def test_drawn_ray_adds_a_gesture_cone_towards_the_window_cup(client):
     # person at the left edge pointing right along row 8, at the cup by the window (8, 8)
-    response = client.post("/api/gesture/ray", json={"origin": [0.25, 4.25], "direction": [4.0, 0.0]}, headers=AUTH)
+    response = client.post(
+        "/api/gesture/ray", json={"origin": [0.25, 4.25], "direction": [4.0, 0.0]}, headers=AUTH
+    )
     assert response.status_code == 200
     cone = response.json()
     assert cone["apex"] == [0.25, 4.25, 1.3] and cone["sigma_deg"] == pytest.approx(10.0)
@@ -122,11 +132,14 @@ def test_drawn_ray_adds_a_gesture_cone_towards_the_window_cup(client):
     assert f["cone"]["axis"][0] > 0.9 and "gesture" in f["layers"]
 
 
-@pytest.mark.parametrize(("body", "field"), [
-    ({"origin": [1, 1], "direction": [0, 0]}, "direction"),
-    ({"origin": [1], "direction": [1, 0]}, "origin"),
-    ({"origin": [1, 1], "direction": [1, 0], "wrist_height": -1}, "wrist_height"),
-])
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({"origin": [1, 1], "direction": [0, 0]}, "direction"),
+        ({"origin": [1], "direction": [1, 0]}, "origin"),
+        ({"origin": [1, 1], "direction": [1, 0], "wrist_height": -1}, "wrist_height"),
+    ],
+)
 def test_malformed_ray_is_422_naming_the_field(client, body, field):
     response = client.post("/api/gesture/ray", json=body, headers=AUTH)
     assert response.status_code == 422 and response.json()["detail"].startswith(field)
@@ -134,7 +147,10 @@ def test_malformed_ray_is_422_naming_the_field(client, body, field):
 
 def test_control_start_pause_step_reset(client):
     assert client.post("/api/session/control", json={"action": "step"}, headers=AUTH).json()["step"] == 1
-    assert client.post("/api/session/control", json={"action": "start"}, headers=AUTH).json()["status"] == "running"
+    assert (
+        client.post("/api/session/control", json={"action": "start"}, headers=AUTH).json()["status"]
+        == "running"
+    )
     assert client.post("/api/session/control", json={"action": "step"}, headers=AUTH).status_code == 409
     time.sleep(0.3)
     paused = client.post("/api/session/control", json={"action": "pause"}, headers=AUTH).json()
@@ -162,9 +178,16 @@ def test_search_runs_to_find(client):
 def test_settings_change_live_and_weights_rebuild_the_belief(client):
     client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
     informed = frame(client)["entropy"]
-    response = client.patch("/api/session/settings", json={"weights": {"w_l": 0.0}, "solver": "heuristic",
-                                                          "planner": {"num_sims": 300}, "layer": "language"},
-                            headers=AUTH)
+    response = client.patch(
+        "/api/session/settings",
+        json={
+            "weights": {"w_l": 0.0},
+            "solver": "heuristic",
+            "planner": {"num_sims": 300},
+            "layer": "language",
+        },
+        headers=AUTH,
+    )
     assert response.status_code == 200
     body = response.json()
     assert body["config"]["fusion"]["w_l"] == 0.0 and body["config"]["planner"]["num_sims"] == 300
@@ -177,9 +200,15 @@ def test_settings_change_live_and_weights_rebuild_the_belief(client):
     assert frame(client)["entropy"] == pytest.approx(informed, abs=1e-6)
 
 
-@pytest.mark.parametrize(("body", "field"), [({"solver": "astar"}, "solver"), ({"weights": {"w_v": -1}}, "weights.w_v"),
-                                             ({"planner": {"num_sims": 0}}, "planner.num_sims"),
-                                             ({"colour": "red"}, "colour")])
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({"solver": "astar"}, "solver"),
+        ({"weights": {"w_v": -1}}, "weights.w_v"),
+        ({"planner": {"num_sims": 0}}, "planner.num_sims"),
+        ({"colour": "red"}, "colour"),
+    ],
+)
 def test_bad_settings_are_422_naming_the_field(client, body, field):
     response = client.patch("/api/session/settings", json=body, headers=AUTH)
     assert response.status_code == 422 and response.json()["detail"].startswith(field)
@@ -213,15 +242,25 @@ def test_stop_halts_the_loop_and_the_robot_and_start_resumes(client):
     step = frame(client)["step"]
     time.sleep(0.2)
     assert frame(client)["step"] == step
-    assert client.post("/api/session/control", json={"action": "start"}, headers=AUTH).json()["status"] == "running"
+    assert (
+        client.post("/api/session/control", json={"action": "start"}, headers=AUTH).json()["status"]
+        == "running"
+    )
     assert client.get("/api/session").json()["robot"]["state"] == "ready"
     client.post("/api/session/control", json={"action": "pause"}, headers=AUTH)
 
 
 def _scene_yaml(**changes: object) -> bytes:
-    data = {"name": "tiny", "size": [4, 3], "cell_size": 0.5, "obstacles": [[1, 1]],
-            "objects": [{"id": "mug", "cell": [3, 2], "category": "mug", "attributes": {"color": "blue"}}],
-            "robot": {"x": 0, "y": 0, "heading": 0}, "target": "mug", **changes}
+    data = {
+        "name": "tiny",
+        "size": [4, 3],
+        "cell_size": 0.5,
+        "obstacles": [[1, 1]],
+        "objects": [{"id": "mug", "cell": [3, 2], "category": "mug", "attributes": {"color": "blue"}}],
+        "robot": {"x": 0, "y": 0, "heading": 0},
+        "target": "mug",
+        **changes,
+    }
     return yaml.safe_dump(data).encode()
 
 
@@ -233,13 +272,21 @@ def test_scene_upload_starts_a_new_episode_on_it(client):
     assert frame(client)["shape"] == [3, 4]
     client.post("/api/robot/forward", headers=AUTH)
     assert frame(client)["pose"] == [1, 0, 0]
-    as_json = {"file": ("t.json", json.dumps(yaml.safe_load(_scene_yaml(name="json"))).encode(), "application/json")}
+    as_json = {
+        "file": ("t.json", json.dumps(yaml.safe_load(_scene_yaml(name="json"))).encode(), "application/json")
+    }
     assert client.post("/api/scene", files=as_json, headers=AUTH).json()["name"] == "json"
     assert client.post("/api/scene/builtin", json={"name": "office"}, headers=AUTH).json()["name"] == "office"
 
 
 def test_scene_upload_errors(client):
-    bad = {"file": ("bad.yaml", _scene_yaml(objects=[{"id": "m", "cell": [9, 9], "category": "mug"}]), "text/yaml")}
+    bad = {
+        "file": (
+            "bad.yaml",
+            _scene_yaml(objects=[{"id": "m", "cell": [9, 9], "category": "mug"}]),
+            "text/yaml",
+        )
+    }
     response = client.post("/api/scene", files=bad, headers=AUTH)
     assert response.status_code == 422 and "objects.0.cell" in response.json()["detail"]
     broken = {"file": ("b.yaml", b"size: [4, 3\nrobot: {", "text/yaml")}
@@ -287,7 +334,9 @@ def test_gesture_image_limits_and_a_frame_with_no_person(client):
     assert client.post("/api/gesture/image", files=wrong, headers=AUTH).status_code == 415
     big = {"file": ("a.png", b"0" * (8 * 1024 * 1024 + 1), "image/png")}
     assert client.post("/api/gesture/image", files=big, headers=AUTH).status_code == 413
-    garbage = client.post("/api/gesture/image", files={"file": ("a.png", b"not a png", "image/png")}, headers=AUTH)
+    garbage = client.post(
+        "/api/gesture/image", files={"file": ("a.png", b"not a png", "image/png")}, headers=AUTH
+    )
     assert garbage.status_code == 422 and garbage.json()["detail"].startswith("file")
     empty_room = {"file": ("room.png", _png(np.full((240, 320, 3), 200, dtype=np.uint8)), "image/png")}
     response = client.post("/api/gesture/image", files=empty_room, headers=AUTH)

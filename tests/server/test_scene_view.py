@@ -1,0 +1,51 @@
+"""The viser 3D view of a session: built from the session's frames, on its own port."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+from server_support import AUTH, make_settings
+
+from server.app import create_app
+
+viser = pytest.importorskip("viser")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_scene_view_draws_the_session(tmp_path):
+    from server.scene_view import SceneView
+
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        view = SceneView(server)
+        settings = make_settings(tmp_path)
+        settings.on_session, settings.viser_port = view.attach, server.get_port()
+        with TestClient(create_app(settings)) as client:
+            assert client.get("/api/view").json() == {"viser_port": server.get_port()}
+            client.post(
+                "/api/gesture/ray", json={"origin": [0.25, 4.25], "direction": [4.0, 0.0]}, headers=AUTH
+            )
+            client.post("/api/robot/look", headers=AUTH)
+            deadline = time.time() + 10
+            while view._cone is None or view._look_id is None:  # drawn on the view's thread
+                assert time.time() < deadline, "the view did not draw the frames"
+                time.sleep(0.05)
+            assert view._robot.position[0] == pytest.approx(0.25)
+            assert view._heatmap.image.shape == (160, 160, 3)
+            assert "Step 1" in view._status.content
+            assert not view._target_ring.visible
+            client.patch("/api/session/settings", json={"reveal_target": True}, headers=AUTH)
+            deadline = time.time() + 10
+            while not view._target_ring.visible:
+                assert time.time() < deadline
+                time.sleep(0.05)
+    finally:
+        server.stop()

@@ -1,0 +1,75 @@
+"""WS /ws/stream: frames arrive, the belief changes after an instruction, slow viewers lose stale frames."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+import numpy as np
+from server_support import AUTH
+
+from server.stream import Frame, Hub, dequantise, quantise
+
+
+def _belief(frame: dict) -> np.ndarray:
+    return dequantise(frame["belief"], frame["belief_peak"]).reshape(frame["shape"])
+
+
+def test_websocket_sees_the_belief_change_after_an_instruction(client):
+    with client.websocket_connect("/ws/stream") as ws:
+        first = json.loads(ws.receive_text())  # the latest frame, at once
+        assert first["type"] == "frame" and first["shape"] == [10, 10] and first["instruction"] is None
+        assert client.get("/healthz").json()["viewers"] == 1
+        client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+        changed = json.loads(ws.receive_text())
+        while changed["instruction"] is None:
+            changed = json.loads(ws.receive_text())
+    before, after = _belief(first), _belief(changed)
+    assert after[8, 8] > 1.5 * before[8, 8]  # the cup by the window
+    assert after[7, 6] < before[7, 6]  # the green bottle
+    assert changed["entropy"] < first["entropy"] and "language" in changed["layers"]
+    assert set(changed) >= {
+        "step",
+        "pose",
+        "action",
+        "belief",
+        "layers",
+        "cone",
+        "fan",
+        "detections",
+        "entropy",
+        "max_belief",
+        "t",
+    }
+
+
+def test_websocket_streams_the_running_loop(client):
+    client.post("/api/session/control", json={"action": "start"}, headers=AUTH)
+    with client.websocket_connect("/ws/stream") as ws:
+        steps = {json.loads(ws.receive_text())["step"] for _ in range(6)}
+    client.post("/api/session/control", json={"action": "pause"}, headers=AUTH)
+    assert len(steps) >= 4
+
+
+def test_quantise_round_trip():
+    p = np.random.default_rng(0).random((7, 5))
+    text, peak = quantise(p)
+    assert peak == p.max()
+    assert np.allclose(dequantise(text, peak).reshape(7, 5), p, atol=peak / 255)
+    assert quantise(np.zeros(3))[1] == 0.0
+
+
+def test_a_slow_subscriber_keeps_only_the_newest_frames():
+    async def scenario() -> tuple[list[int], int, list[int]]:
+        hub = Hub(queue_size=2)
+        slow, fast = hub.subscribe(), hub.subscribe()
+        seen_fast = []
+        for step in range(10):
+            hub.publish(Frame({"step": step}))
+            seen_fast.append((await fast.get()).data["step"])
+        slow_seen = [(await slow.get()).data["step"], (await slow.get()).data["step"]]
+        return slow_seen, slow.dropped, seen_fast
+
+    slow_seen, dropped, fast_seen = asyncio.run(scenario())
+    assert slow_seen == [8, 9] and dropped == 8
+    assert fast_seen == list(range(10))
