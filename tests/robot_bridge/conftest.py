@@ -1,10 +1,9 @@
-"""Fixtures for the robot bridge tests: a throwaway CA, a fake Spot, a SpotRobot connected to it."""
+"""Fixtures for the robot bridge tests: a throwaway CA (openssl) and a running fake Spot."""
 
 from __future__ import annotations
 
 import subprocess
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +15,7 @@ from robot_bridge.geometry import SE2, map_pose_of
 
 
 @dataclass(frozen=True)
-class TestCA:
+class ThrowawayCA:
     ca_path: Path
     cert_pem: bytes
     key_pem: bytes
@@ -27,7 +26,7 @@ def _openssl(*args: str, cwd: Path) -> None:
 
 
 @pytest.fixture(scope="session")
-def test_ca(tmp_path_factory: pytest.TempPathFactory) -> TestCA:
+def test_ca(tmp_path_factory: pytest.TempPathFactory) -> ThrowawayCA:
     """A CA made for this test run and a server certificate valid for *.spot.robot, by openssl."""
     d = tmp_path_factory.mktemp("spot-ca")
     ec = ("-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes")
@@ -39,7 +38,7 @@ def test_ca(tmp_path_factory: pytest.TempPathFactory) -> TestCA:
                                "keyUsage=critical,digitalSignature\nextendedKeyUsage=serverAuth\n")
     _openssl("x509", "-req", "-in", "server.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
              "-out", "server.pem", "-days", "2", "-extfile", "ext.cnf", cwd=d)
-    return TestCA(d / "ca.pem", (d / "server.pem").read_bytes(), (d / "server.key").read_bytes())
+    return ThrowawayCA(d / "ca.pem", (d / "server.pem").read_bytes(), (d / "server.key").read_bytes())
 
 
 @pytest.fixture
@@ -48,7 +47,7 @@ def kitchen():
 
 
 @pytest.fixture
-def fake_spot(test_ca: TestCA, kitchen) -> Iterator[FakeSpot]:
+def fake_spot(test_ca: ThrowawayCA, kitchen) -> Iterator[FakeSpot]:
     """A running fake Spot whose clock is an hour ahead of ours, in the kitchen scene."""
     start = map_pose_of(kitchen, kitchen.robot)
     fake = FakeSpot(test_ca.cert_pem, test_ca.key_pem, clock_offset=3600.0, scene=kitchen,
@@ -56,13 +55,3 @@ def fake_spot(test_ca: TestCA, kitchen) -> Iterator[FakeSpot]:
     fake.start()
     yield fake
     fake.stop()
-
-
-def wait_for(condition: Callable[[], bool], timeout: float = 5.0, period: float = 0.05) -> bool:
-    """Poll `condition` until it holds or `timeout` seconds pass; returns whether it held."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(period)
-    return condition()

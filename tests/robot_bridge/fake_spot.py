@@ -185,6 +185,11 @@ class FakeSpot:
         with self.lock:
             self._new_lease(lease_pb2.LeaseOwner(client_name=client_name, user_name="someone-else"))
 
+    def give_back_lease(self) -> None:
+        """The other client returns the lease it took: the body lease is free to acquire again."""
+        with self.lock:
+            self.lease_owner = lease_pb2.LeaseOwner()
+
     def trip_estop(self) -> None:
         """Someone hits the (hardware) estop: the motors are cut at once."""
         with self.lock:
@@ -688,3 +693,13 @@ def _encode(rgb: np.ndarray, request: image_pb2.ImageRequest, image: image_pb2.I
     assert ok, "JPEG encoding failed"
     image.format, image.pixel_format, image.data = (image_pb2.Image.FORMAT_JPEG,
                                                     image_pb2.Image.PIXEL_FORMAT_RGB_U8, jpeg.tobytes())
+
+
+def wait_for(condition: Callable[[], bool], timeout: float = 5.0, period: float = 0.05) -> bool:
+    """Poll `condition` until it holds or `timeout` seconds pass; returns whether it held."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(period)
+    return condition()

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from fake_spot import wait_for
 
 from legs_core.domain import Action, transition
 from legs_core.world import Pose, load_scene

@@ -10,8 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from bosdyn.api import image_pb2
-from conftest import wait_for
-from fake_spot import BODY_T_CAMERA, CAMERA, FakeSpot, _encode
+from fake_spot import BODY_T_CAMERA, CAMERA, FakeSpot, _encode, wait_for
 
 from legs_core.domain import Action, transition
 from legs_core.world import Pose
@@ -53,12 +52,14 @@ def moving_forward(robot: SpotRobot, fake: FakeSpot):
 
 
 def assert_motion_stopped(fake: FakeSpot, horizon: float = 1.0) -> None:
-    """Within the command horizon the fake stops moving, and stays still."""
+    """Within the command horizon the fake stops moving, stays still, and short of the goal."""
     time.sleep(horizon + 0.2)
     before = fake.pose()
     time.sleep(0.5)
     after = fake.pose()
     assert (after.x, after.y, after.yaw) == pytest.approx((before.x, before.y, before.yaw), abs=1e-9)
+    goal = [c for c in fake.motion_commands() if c.accepted][-1].goal
+    assert goal is not None and math.hypot(goal.x - after.x, goal.y - after.y) > 0.05
 
 
 def accepted_motion_after(fake: FakeSpot, robot_time: float) -> list:
@@ -217,6 +218,19 @@ def test_a_stolen_lease_stops_motion_and_pauses(slow_fake, spot):
     with pytest.raises(LeaseLost):
         spot.resume()  # the thief still holds it: we do not take it back behind their back
     assert spot.state is BridgeState.PAUSED
+    slow_fake.give_back_lease()
+    spot.resume()  # acquires a fresh lease, and the keep-alive goes on with it
+    assert spot.state is BridgeState.READY and spot.health().has_lease
+    assert fake_owner_is_us(slow_fake)
+    slow_fake.speed, slow_fake.turn_rate = 2.0, 4.0
+    assert spot.execute(Action.TURN_LEFT).ok
+    retains = slow_fake.calls.count("RetainLease")
+    assert wait_for(lambda: slow_fake.calls.count("RetainLease") > retains, timeout=3)
+    assert spot.state is BridgeState.READY
+
+
+def fake_owner_is_us(fake: FakeSpot) -> bool:
+    return fake.lease_owner.client_name.startswith("legs")
 
 
 def test_an_estop_trip_stops_motion_and_pauses(slow_fake, spot):
