@@ -97,11 +97,7 @@ class CommandQueue:
                     return
                 action, future = self._pending.popleft()
                 cancel = self._running_cancel = threading.Event()
-            try:
-                result = self._run(action, cancel)
-            except Exception as exc:  # a bug in a runner must not kill the queue
-                _LOG.exception("primitive %s crashed", action.name)
-                result = PrimitiveResult(action, False, f"internal error: {exc}")
+            result = self._run(action, cancel)  # runners return failures, they do not raise
             with self._cond:
                 self._running_cancel = None
             future.set_result(result)
@@ -111,8 +107,8 @@ class SupervisedRobot(ABC):
     """Robot behaviour common to all robots: queue, STOP, watchdog, PAUSED, listeners.
 
     Subclasses implement the hooks `_run_primitive`, `_send_stop`, `_check_faults`,
-    `_clear_faults` and `_hardware_status`, and call `_start_supervision()` at the end of
-    connect() and `_stop_supervision()` at the start of close().
+    `_clear_faults` and `_hardware_status`; connect() calls `_check_not_connected()` first and
+    `_start_supervision()` last, close() calls `_stop_supervision()` first.
     """
 
     def __init__(self, safety: SafetySettings | None = None) -> None:
@@ -221,6 +217,11 @@ class SupervisedRobot(ABC):
         self._listeners.append(listener)
 
     # --- for subclasses --------------------------------------------------------------------
+    def _check_not_connected(self) -> None:
+        """connect() calls this first: connecting twice would leak the first connection."""
+        if self._state is not BridgeState.DISCONNECTED:
+            raise RobotError(f"already connected ({self._state.value}); close() first")
+
     def _start_supervision(self) -> None:
         """Enter READY and start the queue and the watchdog."""
         self._closing.clear()
@@ -247,9 +248,6 @@ class SupervisedRobot(ABC):
         if changed:
             self._notify()
 
-    def _record_error(self, message: str) -> None:
-        self._last_error = message
-
     # --- internals -------------------------------------------------------------------------
     def _run_guarded(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
         if self._state is not BridgeState.READY:
@@ -257,9 +255,13 @@ class SupervisedRobot(ABC):
         try:
             return self._run_primitive(action, cancel)
         except RobotError as exc:
-            self._last_error = str(exc)
-            self.pause(str(exc))
-            return PrimitiveResult(action, False, str(exc))
+            reason = str(exc)
+        except Exception as exc:  # a bug here must still stop the robot and keep the queue alive
+            _LOG.exception("primitive %s crashed", action.name)
+            reason = f"internal error: {exc}"
+        self._last_error = reason
+        self.pause(reason)
+        return PrimitiveResult(action, False, reason)
 
     def _try_stop(self) -> None:
         try:

@@ -176,6 +176,7 @@ class SimRobot(SupervisedRobot):
         return self._world.with_robot(self._grid_pose)
 
     def connect(self) -> None:
+        self._check_not_connected()
         self._connected = self._standing = True
         self._start_supervision()
 

@@ -195,6 +195,7 @@ class SpotRobot(SupervisedRobot):
 
         On failure everything already started is shut down again and the error is raised.
         """
+        self._check_not_connected()
         try:
             self._bring_up()
             self.set_anchor(self._start_pose)

@@ -113,6 +113,11 @@ def test_a_lost_operator_heartbeat_pauses(kitchen):
     robot.close()
 
 
+def test_connecting_twice_is_refused(sim):
+    with pytest.raises(RobotError, match="already connected"):
+        sim.connect()
+
+
 def test_resume_before_connect_is_refused(kitchen):
     with pytest.raises(RobotError, match="not connected"):
         SimRobot(kitchen).resume()
