@@ -22,8 +22,14 @@ from pathlib import Path
 import numpy as np
 
 TARGETS = {"pose": 100.0, "grounding": 500.0, "kappa": 50.0, "speech_rtf": 0.5}
-UTTERANCES = ("the red cup", "the blue bottle on the left", "my green mug", "that book near the window",
-              "the small yellow box", "a white plate")
+UTTERANCES = (
+    "the red cup",
+    "the blue bottle on the left",
+    "my green mug",
+    "that book near the window",
+    "the small yellow box",
+    "a white plate",
+)
 
 
 def main_bench(argv: Sequence[str]) -> int:

@@ -232,10 +232,14 @@ class PoseEstimator:
             self._landmarker = None
 
 
-@lru_cache(maxsize=4)
 def pose_estimator(model_path: Path | None = None) -> PoseEstimator:
     """The process's PoseEstimator for a .task file (default: the one shipped in the package)."""
-    return PoseEstimator(Path(model_path) if model_path else shipped_pose_model())
+    return _pose_estimator(Path(model_path or shipped_pose_model()).resolve())
+
+
+@lru_cache(maxsize=4)
+def _pose_estimator(model_path: Path) -> PoseEstimator:
+    return PoseEstimator(model_path)
 
 
 def arm_extension(skeleton: Skeleton, side: str) -> float:
@@ -248,10 +252,9 @@ def arm_extension(skeleton: Skeleton, side: str) -> float:
         axis = unit(bottom - top)
         offset = points[wrist] - top
         distance = np.linalg.norm(offset - (offset @ axis) * axis)
-        length = np.linalg.norm(points[elbow] - points[shoulder]) + np.linalg.norm(
-            points[wrist] - points[elbow]
-        )
-        values.append(distance / max(length, 1e-9))
+        upper = float(np.linalg.norm(points[elbow] - points[shoulder]))
+        length = upper + float(np.linalg.norm(points[wrist] - points[elbow]))
+        values.append(float(distance) / max(length, 1e-9))
     return float(np.mean(values))
 
 

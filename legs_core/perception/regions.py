@@ -70,7 +70,7 @@ def propose_regions(
     lab = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float32)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 8, 1.0)
     cv2.setRNGSeed(0)
-    _, labels, centres = cv2.kmeans(lab, clusters, None, criteria, 1, cv2.KMEANS_PP_CENTERS)
+    _, labels, centres = cv2.kmeans(lab, clusters, None, criteria, 1, cv2.KMEANS_PP_CENTERS)  # type: ignore[call-overload]
     labels = labels.reshape(small.shape[:2])
     n_pixels = labels.size
     kernel = np.ones((3, 3), np.uint8)
@@ -87,7 +87,15 @@ def propose_regions(
     return _suppress(regions)[:max_regions]
 
 
-def _component_region(small, lab, mask, xywh, area, scale, centre) -> Region:
+def _component_region(
+    small: np.ndarray,
+    lab: np.ndarray,
+    mask: np.ndarray,
+    xywh: tuple[int, int, int, int],
+    area: float,
+    scale: float,
+    centre: np.ndarray,
+) -> Region:
     """A component as a Region in full-frame pixels, scored by Lab contrast with its 4-pixel ring."""
     import cv2
 
@@ -153,7 +161,7 @@ class Sam2Proposer:
                 Region(
                     (x, y, x + w, y + h),
                     float(m["area"]),
-                    tuple(float(c) for c in colour),
+                    (float(colour[0]), float(colour[1]), float(colour[2])),
                     float(m["predicted_iou"]),
                 )
             )

@@ -94,9 +94,14 @@ class SpeechRecognizer:
         return Transcript(text, info.language, len(samples) / SAMPLE_RATE, elapsed, found)
 
 
-@lru_cache(maxsize=2)
 def speech_recognizer(model: str | None = None, compute_type: str = "int8") -> SpeechRecognizer:
-    return SpeechRecognizer(model or default_model(), compute_type)
+    """The process's recognizer for a model name or folder (default: the offline tiny.en)."""
+    return _speech_recognizer(model or default_model(), compute_type)
+
+
+@lru_cache(maxsize=2)
+def _speech_recognizer(model: str, compute_type: str) -> SpeechRecognizer:
+    return SpeechRecognizer(model, compute_type)
 
 
 def load_audio(audio: str | Path | np.ndarray) -> np.ndarray:

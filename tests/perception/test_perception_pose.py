@@ -16,7 +16,7 @@ from perception_synthetic import (
 )
 
 from legs_core.config import GestureConfig
-from legs_core.observation.gesture import angle_between
+from legs_core.observation.gesture import angle_between, cell_points, gesture_loglik
 from legs_core.perception.camera import CameraPose, Intrinsics
 from legs_core.perception.cli import main_gesture
 from legs_core.perception.pose import (
@@ -27,6 +27,7 @@ from legs_core.perception.pose import (
     pointing_from_skeleton,
     score_candidates,
 )
+from legs_core.world import World
 
 REPO = Path(__file__).resolve().parents[2]
 POINTING_DATA = REPO.parent / "shared" / "data" / "pointing"  # ../shared/data/pointing from the repo root
@@ -61,6 +62,28 @@ def test_map_cone_has_the_wrist_as_apex_and_aims_at_the_target() -> None:
     # the cone's axis passes closer to the target than to any other cup
     offs = angle_between(CUPS - result.cone_map.apex, result.cone_map.axis[None, :])
     assert int(np.argmin(offs)) == 0
+
+
+@pytest.mark.parametrize("target", range(len(CUPS)))
+def test_map_cone_is_the_gesture_observation_of_the_pomdp(target: int) -> None:
+    """The map-frame cone plugs into legs_core's Eq. 6 and favours the target's cell over the others'."""
+    world = World.from_dict(
+        {
+            "size": [10, 10],
+            "cell_size": 0.5,
+            "robot": {"x": 0, "y": 0},
+            "objects": [
+                {"id": f"cup{i}", "cell": [int(x / 0.5), int(y / 0.5)], "category": "cup"}
+                for i, (x, y, _) in enumerate(CUPS)
+            ],
+        }
+    )
+    skeleton = skeleton_of(person_landmarks(PERSON_FEET, CUPS[target], "right" if target < 2 else "left"))
+    result = pointing_from_skeleton(skeleton, INTRINSICS, camera_pose=CAMERA)
+    assert isinstance(result, Pointing) and result.cone_map is not None
+    loglik = gesture_loglik(result.cone_map, cell_points(world), world.shape)
+    cup_logliks = [loglik[o.cell[1], o.cell[0]] for o in world.objects]
+    assert int(np.argmax(cup_logliks)) == target
 
 
 def test_cone_opening_grows_with_the_spread_of_the_vectors() -> None:
