@@ -31,6 +31,8 @@ def read_rgb(path: str | Path) -> np.ndarray:
     """An image file as an RGB uint8 array (H, W, 3)."""
     import cv2
 
+    if not Path(path).is_file():
+        raise ImageError(f"{path}: no such image file")
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise ImageError(f"{path}: cannot read an image (missing, or not PNG/JPEG/BMP/TIFF)")

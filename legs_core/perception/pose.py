@@ -201,7 +201,10 @@ class PoseEstimator:
             running_mode=vision.RunningMode.IMAGE,
             num_poses=1,
         )
-        self._landmarker = vision.PoseLandmarker.create_from_options(options)
+        try:
+            self._landmarker = vision.PoseLandmarker.create_from_options(options)
+        except (RuntimeError, ValueError) as exc:
+            raise PoseError(f"pose model {model_path}: MediaPipe cannot load it ({exc})") from None
         self._lock = threading.Lock()  # the landmarker is not safe to call from two threads at once
         # Close explicitly (mediapipe 1.2.3 prints a TypeError from __del__ otherwise), and before
         # interpreter exit shuts down the thread pool that mediapipe's close() runs on: callbacks

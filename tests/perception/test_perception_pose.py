@@ -1,5 +1,6 @@
 """Pointing: synthetic skeletons with known geometry, and the real frames of ../shared/data/pointing."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -128,6 +129,26 @@ def test_bad_frames_and_intrinsics_are_named() -> None:
         point_from_frame(np.zeros((360, 640, 3), np.uint8), INTRINSICS)
 
 
+def test_depth_places_the_landmarks_where_they_are() -> None:
+    points = person_landmarks(PERSON_FEET, CUPS[2], "left")
+    skeleton = skeleton_of(points)
+    truth = CAMERA.to_camera(points)
+    depth = np.zeros((INTRINSICS.height, INTRINSICS.width))  # 0 = no reading
+    for (u, v), z in zip(np.round(skeleton.pixels).astype(int), truth[:, 2], strict=True):
+        depth[v - 1 : v + 2, u - 1 : u + 2] = z
+    small_body = dataclasses.replace(skeleton, world=skeleton.world * 0.8)  # body model 20% too small
+    result = pointing_from_skeleton(small_body, INTRINSICS, depth=depth)
+    assert isinstance(result, Pointing) and result.lift == "depth"
+    np.testing.assert_allclose(result.wrist, truth[15], atol=0.02)
+
+
+def test_a_broken_pose_model_is_named(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.task"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(PoseError, match="MediaPipe cannot load it"):
+        point_from_frame(np.zeros((36, 64, 3), np.uint8), model_path=bad)
+
+
 @needs_frames
 @pytest.mark.parametrize("frame", FRAMES, ids=lambda p: p.name)
 def test_real_frames_point_from_the_wrist_to_the_floor(frame: Path) -> None:
@@ -189,4 +210,4 @@ def test_gesture_command_writes_json_and_the_annotated_frame(tmp_path: Path, cap
 
 def test_gesture_command_names_a_missing_image(tmp_path: Path, capsys) -> None:
     assert main_gesture([str(tmp_path / "nope.png")]) == 2
-    assert "nope.png: cannot read an image" in capsys.readouterr().err
+    assert "nope.png: no such image file" in capsys.readouterr().err
