@@ -14,6 +14,7 @@ Credentials come from SpotSettings, filled from the environment by `SpotSettings
 from __future__ import annotations
 
 import logging
+import math
 import os
 import threading
 import time
@@ -59,7 +60,7 @@ from .base import (
     RobotDisconnected,
     RobotError,
 )
-from .geometry import SE2, map_pose_of, snap_to_grid
+from .geometry import SE2, map_pose_of, snap_to_grid, wrap_angle
 from .safety import HardwareStatus, SafetySettings, SupervisedRobot
 
 _LOG = logging.getLogger(__name__)
@@ -89,6 +90,8 @@ class SpotSettings:
     poll_period: float = 0.05
     rpc_timeout: float = 1.5
     primitive_timeout: float = 20.0
+    goal_tolerance: float = 0.15  # metres from the target cell's centre that count as arrived
+    yaw_tolerance_deg: float = 10.0
     register_estop: bool = True
     estop_timeout: float = 9.0
     safety: SafetySettings = field(default_factory=lambda: SafetySettings(watchdog_period=0.2))
@@ -158,16 +161,21 @@ def intrinsics_of(source: image_pb2.ImageSource) -> np.ndarray:
 
 
 def trajectory_outcome(feedback: robot_command_pb2.RobotCommandFeedbackResponse) -> str | None:
-    """'done', None while still going, 'resend' when the end time lapsed, else a failure reason."""
+    """'done', None while still going, 'resend' when the end time lapsed, else a failure reason.
+
+    STATUS_STOPPED means the robot stopped at the end of the trajectory or because it believes it
+    cannot get there; final_goal_status tells which (UNKNOWN on older robots: the caller checks the
+    pose against the goal as well).
+    """
     mobility = feedback.feedback.synchronized_feedback.mobility_command_feedback
     trajectory = mobility.se2_trajectory_feedback
-    at_goal = (trajectory.status == _Trajectory.STATUS_AT_GOAL
+    stopped = (trajectory.status == _Trajectory.STATUS_STOPPED
                and trajectory.body_movement_status != _Trajectory.BODY_STATUS_MOVING)
-    if at_goal:
-        return "done"
-    if mobility.status == _Feedback.STATUS_PROCESSING:
+    if stopped:
         blocked = trajectory.final_goal_status == _Trajectory.FINAL_GOAL_STATUS_BLOCKED
-        return "path blocked" if blocked else None
+        return "path blocked" if blocked else "done"
+    if mobility.status == _Feedback.STATUS_PROCESSING:
+        return None
     if mobility.status == _Feedback.STATUS_COMMAND_TIMED_OUT:
         return "resend"
     return f"command ended: {_Feedback.Status.Name(mobility.status)}"
@@ -265,8 +273,7 @@ class SpotRobot(SupervisedRobot):
         self._map_T_odom = SE2(map_pose.x, map_pose.y, map_pose.yaw) * self._odom_T_body().inverse()
 
     def pose(self) -> MapPose:
-        body = self._map_T_odom * self._odom_T_body()
-        return snap_to_grid(self._world, body.x, body.y, body.yaw)
+        return snap_to_grid(self._world, *self._map_pose_xyyaw(self._odom_T_body()))
 
     def look(self) -> LookResult:
         requests = [build_image_request(name, quality_percent=self.settings.image_quality)
@@ -293,10 +300,7 @@ class SpotRobot(SupervisedRobot):
         if target == start.grid:
             return PrimitiveResult(action, True, "blocked", start)
         goal = map_pose_of(self._world, target)
-        goal_odom = self._map_T_odom.inverse() * SE2(goal.x, goal.y, goal.yaw)
-        command = RobotCommandBuilder.synchro_se2_trajectory_point_command(
-            goal_odom.x, goal_odom.y, goal_odom.yaw, frame_name=self.settings.pose_frame)
-        return self._drive(action, command, cancel)
+        return self._drive(action, self._map_T_odom.inverse() * SE2(goal.x, goal.y, goal.yaw), cancel)
 
     def _send_stop(self) -> None:
         if self._robot is not None:
@@ -352,10 +356,11 @@ class SpotRobot(SupervisedRobot):
         name = getattr(client_type, "default_service_name")  # noqa: B009 (the SDK's class attribute)
         return self._sdk_robot().ensure_client(name, options=list(_BACKOFF_OPTIONS))
 
-    def _drive(self, action: Action, command: robot_command_pb2.RobotCommand,
-               cancel: threading.Event) -> PrimitiveResult:
-        """Re-send `command` with a short end time until the robot reports it at the goal."""
+    def _drive(self, action: Action, goal_odom: SE2, cancel: threading.Event) -> PrimitiveResult:
+        """Re-send a trajectory to `goal_odom` with a short end time until the robot stops there."""
         s, client = self.settings, self._client(RobotCommandClient)
+        command = RobotCommandBuilder.synchro_se2_trajectory_point_command(
+            goal_odom.x, goal_odom.y, goal_odom.yaw, frame_name=s.pose_frame)
         deadline, next_send, command_id = time.monotonic() + s.primitive_timeout, 0.0, None
         while not cancel.is_set():
             now = time.monotonic()
@@ -371,7 +376,7 @@ class SpotRobot(SupervisedRobot):
             with sdk_errors(f"{action.name.lower()} feedback"):
                 outcome = trajectory_outcome(client.robot_command_feedback(command_id, timeout=s.rpc_timeout))
             if outcome == "done":
-                return PrimitiveResult(action, True, "", self.pose())
+                return self._arrived(action, goal_odom)
             if outcome == "resend":
                 next_send = 0.0
             elif outcome is not None:
@@ -379,6 +384,21 @@ class SpotRobot(SupervisedRobot):
                 return PrimitiveResult(action, False, outcome, self.pose())
             cancel.wait(s.poll_period)
         return PrimitiveResult(action, False, "stopped", self.pose())
+
+    def _arrived(self, action: Action, goal_odom: SE2) -> PrimitiveResult:
+        """The robot says it stopped: succeed only if it stands at the goal, within tolerance."""
+        body = self._odom_T_body()
+        off_by = math.hypot(body.x - goal_odom.x, body.y - goal_odom.y)
+        turned_off_by = math.degrees(abs(wrap_angle(body.yaw - goal_odom.yaw)))
+        pose = snap_to_grid(self._world, *self._map_pose_xyyaw(body))
+        if off_by > self.settings.goal_tolerance or turned_off_by > self.settings.yaw_tolerance_deg:
+            reason = f"stopped {off_by:.2f} m and {turned_off_by:.0f} deg from the goal"
+            return PrimitiveResult(action, False, reason, pose)
+        return PrimitiveResult(action, True, "", pose)
+
+    def _map_pose_xyyaw(self, odom_T_body: SE2) -> tuple[float, float, float]:
+        body = self._map_T_odom * odom_T_body
+        return body.x, body.y, body.yaw
 
     def _frame(self, response: image_pb2.ImageResponse) -> CameraFrame:
         shot = response.shot

@@ -4,7 +4,7 @@ It implements the services a LEGS session touches (auth, directory, robot id, ti
 estop, power, robot command, robot state, image) on bosdyn-api's servicer classes, over TLS, with
 its clock `clock_offset` seconds ahead of ours, a planar pose model driven by trajectory commands
 that honours their end times, synthetic camera images and fault hooks: `drop()`/`restore()` the
-connection, `steal_lease()`, `trip_estop()`, `stall(method, seconds)`.
+connection, `steal_lease()`, `trip_estop()`, `stall(method, seconds)`, `block_path()`.
 
 Everything the fake receives is recorded in `commands` so tests can assert what reached the robot.
 """
@@ -141,6 +141,7 @@ class FakeSpot:
         self.motors_on = False
         self.standing = False
         self.motion: _Motion | None = None
+        self.path_blocked = self.report_blocked = False
         self.lease: Lease | None = None
         self.lease_owner = lease_pb2.LeaseOwner()
         self.lease_sequence = 0
@@ -185,6 +186,13 @@ class FakeSpot:
         with self.lock:
             self._new_lease(lease_pb2.LeaseOwner(client_name=client_name, user_name="someone-else"))
 
+    def block_path(self, report_blocked: bool = True) -> None:
+        """Something steps in the way: the robot stops where it is and says so in its feedback
+        (`report_blocked=False`: final_goal_status left unset, as older robots do)."""
+        with self.lock:
+            self.advance()
+            self.path_blocked, self.report_blocked = True, report_blocked
+
     def give_back_lease(self) -> None:
         """The other client returns the lease it took: the body lease is free to acquire again."""
         with self.lock:
@@ -220,7 +228,8 @@ class FakeSpot:
             if self.estopped():
                 self.motors_on = self.standing = False
             motion = self.motion
-            if motion is not None and self.motors_on and self.standing and not motion.at_goal:
+            moving = motion is not None and not (motion.at_goal or self.path_blocked)
+            if motion is not None and moving and self.motors_on and self.standing:
                 until = min(now, motion.command.end_time or now)
                 self._step(motion, max(0.0, until - self._last_advance))
             if not self.motors_on:
@@ -580,11 +589,17 @@ class _Servicer(
             traj, motion = mobility.se2_trajectory_feedback, fake.motion
             current = motion is not None and motion.command is record
             at_goal = motion is not None and current and motion.at_goal
-            traj.status = traj.STATUS_AT_GOAL if at_goal else traj.STATUS_GOING_TO_GOAL
-            traj.body_movement_status = traj.BODY_STATUS_SETTLED if at_goal else traj.BODY_STATUS_MOVING
+            blocked = motion is not None and current and fake.path_blocked
+            stopped = at_goal or blocked
+            traj.status = traj.STATUS_STOPPED if stopped else traj.STATUS_IN_PROGRESS
+            traj.body_movement_status = traj.BODY_STATUS_SETTLED if stopped else traj.BODY_STATUS_MOVING
+            if not (blocked and not fake.report_blocked):
+                traj.final_goal_status = (traj.FINAL_GOAL_STATUS_BLOCKED if blocked else
+                                          traj.FINAL_GOAL_STATUS_ACHIEVABLE if at_goal else
+                                          traj.FINAL_GOAL_STATUS_IN_PROGRESS)
             if not current:
                 mobility.status = fb_status.STATUS_COMMAND_OVERRIDDEN
-            elif fake.robot_time() > (record.end_time or 0.0) and not at_goal:
+            elif fake.robot_time() > (record.end_time or 0.0) and not stopped:
                 mobility.status = fb_status.STATUS_COMMAND_TIMED_OUT
 
     # --- robot state and images ------------------------------------------------------------

@@ -336,3 +336,21 @@ def test_connect_refuses_a_lease_held_by_someone_else_and_cleans_up(fake_spot, t
 def test_unsafe_settings_are_refused(field, value):
     with pytest.raises(RobotError, match=field):
         SpotSettings("h", "u", "p", **{field: value})
+
+
+def test_a_blocked_path_fails_the_move_without_pausing(slow_fake, spot):
+    thread, result = moving_forward(spot, slow_fake)
+    slow_fake.block_path()
+    thread.join(timeout=10)
+    assert result and not result[0].ok and result[0].reason == "path blocked"
+    assert spot.state is BridgeState.READY  # not a safety fault: the planner may choose again
+    assert any(c.kind == "stop" and c.accepted for c in slow_fake.commands)
+
+
+def test_a_stop_short_of_the_goal_is_not_success(slow_fake, spot):
+    """An older robot reports a plain stop; the pose check against the goal catches it."""
+    thread, result = moving_forward(spot, slow_fake)
+    slow_fake.block_path(report_blocked=False)
+    thread.join(timeout=10)
+    assert result and not result[0].ok
+    assert result[0].reason.startswith("stopped ") and result[0].reason.endswith("from the goal")
