@@ -157,17 +157,17 @@ def parse_scores(answer: Any, n_marks: int) -> np.ndarray:
     """kappa per mark from a chat-completions answer; marks it leaves out get 0."""
     try:
         message = answer["choices"][0]["message"]
-        if message.get("refusal"):
-            raise GroundingError(f"chat grounder: the model refused ({message['refusal']})")
-        scores = json.loads(message["content"])["scores"]
-        kappa = np.zeros(n_marks)
-        for item in scores:
+    except (KeyError, IndexError, TypeError):
+        raise GroundingError("chat grounder: the answer has no choices[0].message") from None
+    if message.get("refusal"):
+        raise GroundingError(f"chat grounder: the model refused ({message['refusal']})")
+    kappa = np.zeros(n_marks)
+    try:
+        for item in json.loads(message["content"])["scores"]:
             mark = int(item["mark"])
             if 1 <= mark <= n_marks:
                 kappa[mark - 1] = float(np.clip(float(item["score"]), 0.0, 1.0))
-    except (KeyError, IndexError, TypeError, ValueError) as exc:
-        if isinstance(exc, GroundingError):
-            raise
+    except (KeyError, TypeError, ValueError) as exc:
         raise GroundingError(
             f"chat grounder: answer is not {{'scores': [{{'mark', 'score'}}]}} JSON ({exc})"
         ) from None

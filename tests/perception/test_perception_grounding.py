@@ -20,6 +20,7 @@ from legs_core.perception.grounding import (
     GroundingError,
     OfflineGrounder,
     ground,
+    parse_scores,
     kappa_by_cell,
     mark_cells,
 )
@@ -177,6 +178,13 @@ def test_chat_grounder_errors_are_named(vlm_server, reply, message) -> None:
     region = Region((10, 10, 50, 50), 1600.0, RED)
     with pytest.raises(GroundingError, match=message):
         grounder.score(scene([]), [region], "the red cup")
+
+
+def test_a_refusal_or_an_empty_answer_is_named() -> None:
+    with pytest.raises(GroundingError, match="refused"):
+        parse_scores({"choices": [{"message": {"content": None, "refusal": "I cannot help"}}]}, 2)
+    with pytest.raises(GroundingError, match="no choices"):
+        parse_scores({"choices": []}, 2)
 
 
 def test_chat_grounder_unreachable_server_is_named() -> None:
