@@ -20,9 +20,9 @@ from legs_core.perception.grounding import (
     GroundingError,
     OfflineGrounder,
     ground,
-    parse_scores,
     kappa_by_cell,
     mark_cells,
+    parse_scores,
 )
 from legs_core.perception.grounding_eval import evaluate_grounding
 from legs_core.perception.regions import Region, colour_name, propose_regions
