@@ -91,6 +91,9 @@ class PlannerConfig:
     time_budget_s: float = 0.0  # > 0: plan for this long instead of num_sims
     max_depth: int = 10
     exploration: float = 100.0  # UCB1 constant c; rewards are in the +-100 range
+    rollout_explore: float = 0.25  # share of uniform actions in rollouts; 1.0 = uniform rollouts
+    find_min_belief: float = 0.2  # FIND is tried inside the tree only where it names this much belief
+    leaf_value: bool = False  # value states cut off by the horizon by their distance to the target
     max_nodes: int = 400_000
     heuristic_find_threshold: float = 0.5  # belief heuristic: find when the best cell in view has this
     seed: int = 0

@@ -6,8 +6,8 @@ The generative model G(s, a) -> (s', o, r) used inside the tree:
   detected cell, or -1 for nothing;
 - FIND names the cell last detected, if it is still in view, else the cell in view with the most
   root belief (`find_cell`), and ends the simulation with the correct or wrong reward.
-The rollout policy finds as soon as the detected cell is in view and otherwise picks uniformly
-among moves and LOOK.
+The rollout policy (`_rollout_action`) heads for the simulated target and looks once it is in
+the fan, with a share of uniformly random actions; `explore = 1` gives the classic uniform rollout.
 
 The tree lives in flat arrays: per node a visit count, per (node, action) visits, a mean value and
 the head of a linked list of observation edges to child nodes.
@@ -71,21 +71,76 @@ def _step(pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, fin
 
 
 @njit(cache=True)
-def _rollout(pose, target, det, steps, gamma, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards):  # type: ignore[no-untyped-def]
+def _rollout_action(pose, target, det, width, explore, next_pose, fan_start, fan_cells, fan_p):  # type: ignore[no-untyped-def]
+    """The rollout policy: FIND once the detected cell is in view; otherwise, with probability
+    `explore` a uniform move or LOOK, else LOOK when the target is in the fan and head for it when
+    it is not (turn toward the larger offset, then forward; a blocked forward turns instead)."""
+    if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
+        return FIND
+    if np.random.random() < explore:
+        return np.random.randint(LOOK + 1)
+    if fan_probability(pose, target, fan_start, fan_cells, fan_p) > 0.0:
+        return LOOK
+    cell = pose // 4
+    heading = pose % 4
+    dx = target % width - cell % width
+    dy = target // width - cell // width
+    if abs(dx) >= abs(dy):
+        want = 0 if dx > 0 else 2
+    else:
+        want = 1 if dy > 0 else 3
+    turn = (want - heading) % 4
+    if turn == 0 and next_pose[pose, 0] != pose:
+        return 0  # FORWARD
+    if turn == 1:
+        return 2  # TURN_LEFT
+    if turn == 3:
+        return 3  # TURN_RIGHT
+    return 2 + np.random.randint(2)
+
+
+@njit(cache=True)
+def _leaf_value(pose, target, width, reach, gamma, find_correct):  # type: ignore[no-untyped-def]
+    """Optimistic value of a state the horizon cut off: the target found after walking the
+    Manhattan distance less the sensor's reach, a turn, a LOOK and a FIND (obstacles ignored)."""
+    cell = pose // 4
+    dist = abs(target % width - cell % width) + abs(target // width - cell // width)
+    steps = max(0, dist - reach) + 3
+    return find_correct * gamma**steps
+
+
+@njit(cache=True)
+def _rollout(  # type: ignore[no-untyped-def]
+    pose,
+    target,
+    det,
+    steps,
+    gamma,
+    width,
+    explore,
+    reach,
+    next_pose,
+    fan_start,
+    fan_cells,
+    fan_p,
+    find_cell,
+    rewards,
+):
+    """Discounted return of the rollout policy for `steps` steps, plus the leaf value if the
+    horizon, not a FIND, ended it (reach < 0 turns the leaf value off)."""
     total = 0.0
     discount = 1.0
     for _ in range(steps):
-        if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
-            action = FIND
-        else:
-            action = np.random.randint(LOOK + 1)
+        action = _rollout_action(pose, target, det, width, explore, next_pose, fan_start, fan_cells, fan_p)
         pose, det, _obs, r, terminal = _step(
             pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards
         )
         total += discount * r
         discount *= gamma
         if terminal:
-            break
+            return total
+    if reach >= 0:
+        total += discount * _leaf_value(pose, target, width, reach, gamma, rewards[2])
     return total
 
 
@@ -116,15 +171,15 @@ def child_of(v, action, obs, q_child, edge_obs, edge_node, edge_next):  # type: 
 
 
 @njit(cache=True)
-def _select(v, c, node_n, q_n, q_v):  # type: ignore[no-untyped-def]
-    """UCB1 over actions; untried actions first, in random order."""
+def _select(v, c, node_n, q_n, q_v, n_actions):  # type: ignore[no-untyped-def]
+    """UCB1 over the first `n_actions` actions; untried ones first, in random order."""
     untried = 0
-    for a in range(N_ACTIONS):
+    for a in range(n_actions):
         if q_n[v, a] == 0:
             untried += 1
     if untried > 0:
         pick = np.random.randint(untried)
-        for a in range(N_ACTIONS):
+        for a in range(n_actions):
             if q_n[v, a] == 0:
                 if pick == 0:
                     return a
@@ -132,12 +187,26 @@ def _select(v, c, node_n, q_n, q_v):  # type: ignore[no-untyped-def]
     log_n = np.log(node_n[v])
     best_a = 0
     best = -np.inf
-    for a in range(N_ACTIONS):
+    for a in range(n_actions):
         score = q_v[v, a] + c * np.sqrt(log_n / q_n[v, a])
         if score > best:
             best = score
             best_a = a
     return best_a
+
+
+@njit(cache=True)
+def _find_allowed(v, root, pose, det, probs, find_min, find_cell, fan_start, fan_cells, fan_p):  # type: ignore[no-untyped-def]
+    """FIND is a preferred-actions prune (Silver and Veness' domain knowledge): tried at the root,
+    after a detection still in view, or where the best cell in view holds `find_min` root belief.
+    Everywhere else its expected reward is near find_wrong, and trying it once per new node would
+    only drag every value estimate down."""
+    if v == root:
+        return True
+    if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
+        return True
+    named = find_cell[pose]
+    return named >= 0 and probs[named] >= find_min
 
 
 @njit(cache=True)
@@ -160,8 +229,10 @@ def search(  # type: ignore[no-untyped-def]
     root,
     root_pose,
     cdf,
+    probs,
     pool,
     find_cell,
+    find_min,
     next_pose,
     fan_start,
     fan_cells,
@@ -170,6 +241,9 @@ def search(  # type: ignore[no-untyped-def]
     gamma,
     c,
     max_depth,
+    width,
+    explore,
+    reach,
     meta,
     node_n,
     q_n,
@@ -203,7 +277,10 @@ def search(  # type: ignore[no-untyped-def]
         while depth < max_depth:
             if keep_particles:
                 _keep_particle(v, target, part, part_n)
-            a = _select(v, c, node_n, q_n, q_v)
+            allowed = _find_allowed(
+                v, root, pose, det, probs, find_min, find_cell, fan_start, fan_cells, fan_p
+            )
+            a = _select(v, c, node_n, q_n, q_v, N_ACTIONS if allowed else FIND)
             pose2, det2, obs, r, terminal = _step(
                 pose, target, a, det, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards
             )
@@ -229,6 +306,9 @@ def search(  # type: ignore[no-untyped-def]
                     det2,
                     max_depth - depth,
                     gamma,
+                    width,
+                    explore,
+                    reach,
                     next_pose,
                     fan_start,
                     fan_cells,
@@ -240,6 +320,23 @@ def search(  # type: ignore[no-untyped-def]
             v = child
             pose = pose2
             det = det2
+            if depth == max_depth:  # the horizon inside the tree: only the leaf value remains
+                tail = _rollout(
+                    pose,
+                    target,
+                    det,
+                    0,
+                    gamma,
+                    width,
+                    explore,
+                    reach,
+                    next_pose,
+                    fan_start,
+                    fan_cells,
+                    fan_p,
+                    find_cell,
+                    rewards,
+                )
         deepest = max(deepest, depth)
         value = tail
         for i in range(depth - 1, -1, -1):

@@ -41,6 +41,8 @@ class TreeSearchPlanner:
         self._part = np.zeros((v if self.keep_particles else 1, k), dtype=np.int64)
         self._part_n = np.zeros(v, dtype=np.int64)
         self._root = -1
+        sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
+        self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
 
     def reset(self) -> None:
         """Forget the tree (a new episode, or the belief was replaced)."""
@@ -64,14 +66,16 @@ class TreeSearchPlanner:
         budget = self.cfg.time_budget_s
         while True:
             n = _BATCH if budget > 0 else self.cfg.num_sims
-            deepest = max(deepest, self._run(n, pose, cdf, pool, find_cell))
+            deepest = max(deepest, self._run(n, pose, probs, cdf, pool, find_cell))
             sims += n
             if budget <= 0 or time.perf_counter() - start >= budget:
                 break
         self._record(sims, deepest, time.perf_counter() - start)
         return self._best_action()
 
-    def _run(self, n: int, pose: int, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray) -> int:
+    def _run(
+        self, n: int, pose: int, probs: np.ndarray, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray
+    ) -> int:
         m, cfg = self.model, self.cfg
         return int(
             _search.search(
@@ -79,8 +83,10 @@ class TreeSearchPlanner:
                 self._root,
                 pose,
                 cdf,
+                probs,
                 pool,
                 find_cell,
+                cfg.find_min_belief,
                 m.next_pose,
                 m.sensor.start,
                 m.sensor.cells,
@@ -89,6 +95,9 @@ class TreeSearchPlanner:
                 m.config.reward.gamma,
                 cfg.exploration,
                 cfg.max_depth,
+                m.world.width,
+                cfg.rollout_explore,
+                self._leaf_reach,
                 self._meta,
                 self._node_n,
                 self._q_n,
