@@ -27,7 +27,7 @@ from legs_core.perception.grounding import (
 from legs_core.perception.grounding_eval import evaluate_grounding
 from legs_core.perception.regions import Region, colour_name, propose_regions
 
-BLUE, RED, GREEN = (40, 70, 210), (210, 35, 35), (40, 170, 60)
+BLUE, RED = (40, 70, 210), (210, 35, 35)
 
 
 def scene(objects: list[tuple[tuple[int, int], tuple[int, int, int]]], size=(640, 480)) -> np.ndarray:
