@@ -14,6 +14,7 @@ from ..domain import Action
 from ..observation import VisionObservation
 from . import _search
 from .base import PlanningModel, PlanStats
+from .heuristic import BeliefHeuristic
 
 _BATCH = 256  # simulations between clock checks under a time budget
 
@@ -41,6 +42,7 @@ class TreeSearchPlanner:
         self._part = np.zeros((v if self.keep_particles else 1, k), dtype=np.int64)
         self._part_n = np.zeros(v, dtype=np.int64)
         self._root = -1
+        self._guide = BeliefHeuristic(model) if self.cfg.tie_margin > 0 else None
         sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
         self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
 
@@ -71,7 +73,7 @@ class TreeSearchPlanner:
             if budget <= 0 or time.perf_counter() - start >= budget:
                 break
         self._record(sims, deepest, time.perf_counter() - start)
-        return self._best_action()
+        return self._best_action(belief, pose)
 
     def _run(
         self, n: int, pose: int, probs: np.ndarray, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray
@@ -117,10 +119,17 @@ class TreeSearchPlanner:
             _search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n)
         )
 
-    def _best_action(self) -> Action:
+    def _best_action(self, belief: Belief, pose: int) -> Action:
+        """The action of highest value; the belief heuristic's choice when it is within the tie
+        margin. Under a flat belief every direction looks alike to the search, and following its
+        noise step after step is a random walk; the heuristic commits to a goal instead."""
         visits = self._q_n[self._root]
         values = np.where(visits > 0, self._q_v[self._root], -np.inf)
-        return Action(int(np.argmax(values)))
+        best = Action(int(np.argmax(values)))
+        if self._guide is None:
+            return best
+        guided = self._guide.plan(belief, pose)
+        return guided if values[guided] >= values[best] - self.cfg.tie_margin else best
 
     def _record(self, sims: int, deepest: int, seconds: float) -> None:
         r = self._root
