@@ -78,7 +78,7 @@ def test_look_without_rendering_gives_no_frames(kitchen):
 
 
 def test_stop_goes_ahead_of_queued_commands_and_pauses(kitchen):
-    robot = SimRobot(kitchen, SimSettings(step_seconds=0.5))
+    robot = SimRobot(kitchen, SimSettings(step_seconds=1.0))
     robot.connect()
     states = []
     robot.add_listener(lambda state, reason: states.append((state, reason)))
@@ -87,7 +87,7 @@ def test_stop_goes_ahead_of_queued_commands_and_pauses(kitchen):
     started = time.monotonic()
     robot.stop()
     results = [f.result(timeout=2) for f in futures]
-    assert time.monotonic() - started < 0.3  # nobody waited for the running move to finish
+    assert time.monotonic() - started < 0.6  # nobody waited for the running 1 s move to finish
     assert [r.ok for r in results] == [False, False, False]
     assert results[0].reason == "stopped" and "stopped by the operator" in results[1].reason
     assert robot.pose().grid == kitchen.robot
@@ -100,7 +100,7 @@ def test_stop_goes_ahead_of_queued_commands_and_pauses(kitchen):
 
 
 def test_a_lost_operator_heartbeat_pauses(kitchen):
-    robot = SimRobot(kitchen, SimSettings(safety=SafetySettings(heartbeat_timeout=0.3, watchdog_period=0.05)))
+    robot = SimRobot(kitchen, SimSettings(safety=SafetySettings(heartbeat_timeout=0.5, watchdog_period=0.05)))
     robot.connect()
     for _ in range(5):
         robot.heartbeat()

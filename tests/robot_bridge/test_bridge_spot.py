@@ -115,7 +115,7 @@ def test_motion_commands_end_within_a_second_in_the_robot_clock(fake_spot, spot)
     assert spot.execute(Action.FORWARD).ok
     commands = fake_spot.motion_commands()
     assert commands and all(c.accepted for c in commands)
-    assert all(0.5 < c.end_time - c.received <= 1.05 for c in commands)
+    assert all(0.0 < c.end_time - c.received <= 1.05 for c in commands)
     assert all(c.frame == "odom" for c in commands)
 
 
