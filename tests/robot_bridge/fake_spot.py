@@ -76,7 +76,7 @@ SERVICES = {  # name: (type, servicer base, add function)
 }
 UNAUTHENTICATED_METHODS = {"GetAuthToken", "GetRobotId"}
 CAMERA_SOURCES = ("frontleft_fisheye_image", "frontright_fisheye_image")
-CAMERA = PinholeCamera(width=160, height=120, fov_deg=100.0)
+CAMERA = PinholeCamera(width=320, height=240, fov_deg=100.0)
 # the camera frame relative to the body, OpenCV optical axes, 15 degrees down
 BODY_T_CAMERA = optical_camera_pose(0.4, 0.0, 0.1, 0.0, math.radians(15))
 _Response = TypeVar("_Response", bound=Message)
@@ -649,6 +649,7 @@ class _Servicer(
             fake.advance()
             snapshot, odom_T_body = self._snapshot(), fake.odom_T_body
             acquired = fake.robot_nsec()
+        rgb = self.render(odom_T_body)  # both sources share one camera pose here
         for req in request.image_requests:
             out = response.image_responses.add()
             if req.image_source_name not in CAMERA_SOURCES:
@@ -658,7 +659,7 @@ class _Servicer(
             out.shot.transforms_snapshot.CopyFrom(snapshot)
             out.shot.frame_name_image_sensor = "frontleft_fisheye"
             out.shot.acquisition_time.CopyFrom(nsec_to_timestamp(acquired))
-            _encode(self.render(odom_T_body), req, out.shot.image)
+            _encode(rgb, req, out.shot.image)
             out.status = image_pb2.ImageResponse.STATUS_OK
         return self._reply(request, response)
 

@@ -13,6 +13,9 @@ from bosdyn.api import image_pb2
 from fake_spot import BODY_T_CAMERA, CAMERA, FakeSpot, _encode, wait_for
 
 from legs_core.domain import Action, transition
+from legs_core.perception.camera import CameraPose, Intrinsics
+from legs_core.perception.grounding import mark_cells
+from legs_core.perception.regions import propose_regions
 from legs_core.world import Pose
 from robot_bridge import BridgeState, EstopTripped, LeaseLost, RobotError, SafetySettings
 from robot_bridge.geometry import SE2
@@ -153,6 +156,19 @@ def test_look_decodes_images_with_intrinsics_and_the_camera_pose_in_the_map(fake
     # what perception gets lines up with the scene: re-render it from the reported pose and K
     rendered, _ = render_scene(kitchen, CAMERA, frame.map_T_camera)
     assert np.abs(rendered.astype(int) - frame.image.astype(int)).mean() < 6.0
+
+
+def test_a_frame_handed_to_perception_puts_the_red_cup_in_its_map_cell(fake_spot, spot, kitchen):
+    """legs_core.perception's region proposals + floor projection, fed with a frame from the SDK."""
+    frame = spot.look().frames[0]
+    k, (height, width) = frame.intrinsics, frame.image.shape[:2]
+    intrinsics = Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], width, height)
+    regions = propose_regions(frame.image)
+    cells = mark_cells(regions, intrinsics, CameraPose.from_matrix(frame.map_T_camera), kitchen.cell_size,
+                       kitchen.shape)
+    red = [int(cell) for region, cell in zip(regions, cells, strict=True)
+           if region.mean_rgb[0] > 2 * max(region.mean_rgb[1:])]
+    assert red == [kitchen.cell_index(*kitchen.object("cup_floor").cell)]
 
 
 @pytest.mark.parametrize("pixel_format", [image_pb2.Image.PIXEL_FORMAT_RGB_U8,
