@@ -61,6 +61,8 @@ async function refreshState() {
   for (const k of ["w_v", "w_g", "w_l"]) setSlider(k, state.config.fusion[k]);
   setSlider("num_sims", state.config.planner.num_sims);
   setSlider("interval", state.settings.step_interval_s);
+  map.layer = state.settings.layer;
+  document.querySelectorAll("#layer-tabs button").forEach((o) => o.classList.toggle("on", o.dataset.layer === map.layer));
   document.getElementById("reveal").checked = state.settings.reveal_target;
   document.getElementById("continuous").checked = state.settings.continuous;
   setText("robot-state", `${state.robot.kind}: ${state.robot.state}`);

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 from collections.abc import AsyncIterator, Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -44,7 +45,7 @@ class ServerSettings:
     loop: LoopSettings = field(default_factory=LoopSettings)
     viser_port: int | None = None  # the 3D view's port on this host (None: no 3D view)
     on_session: Callable[[Session], None] | None = None  # e.g. attach the viser scene view
-    warm_embeddings: bool = True  # load the sentence-embedding model at start, in the background
+    warm_embeddings: bool = True  # load the sentence-embedding model before serving
 
 
 def create_app(settings: ServerSettings) -> FastAPI:
@@ -85,7 +86,9 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.on_session(session)
     app.state.session = session
     if settings.warm_embeddings and settings.loop.use_embeddings:
-        app.state.perception_pool.submit(embedder, True)
+        # Loaded before serving: importing torch on a worker thread while serving would starve the
+        # event loop of the GIL for seconds.
+        await asyncio.get_running_loop().run_in_executor(app.state.perception_pool, embedder, True)
     await session.open()
     try:
         yield
@@ -165,7 +168,15 @@ def _add_pages(app: FastAPI) -> None:
     @app.get("/healthz", tags=["health"])
     async def healthz(request: Request) -> Health:
         session: Session = request.app.state.session
-        return Health(status="ok", session=session.episode.status, viewers=request.app.state.hub.viewers)
+        times = session.step_seconds
+        step_ms = 1000 * sum(times) / len(times) if times else None
+        return Health(
+            status="ok",
+            session=session.episode.status,
+            viewers=request.app.state.hub.viewers,
+            loop_steps=session.loop_steps,
+            step_ms=step_ms,
+        )
 
     @app.get("/api/view", tags=["health"], summary="The 3D view's port, on the same host as the console")
     async def view(request: Request) -> dict[str, int | None]:

@@ -90,6 +90,7 @@ class SettingsPatch(_Strict):
     planner: Budget | None = None
     step_interval_s: float | None = Field(None, ge=0.0, le=10.0)
     continuous: bool | None = None
+    pause_after_find_s: float | None = Field(None, ge=0.0, le=60.0)
     reveal_target: bool | None = None
     layer: Literal["belief", "vision", "gesture", "language"] | None = None
     use_embeddings: bool | None = None
@@ -123,4 +124,9 @@ class RecordingSummary(BaseModel):
 class Health(BaseModel):
     status: Literal["ok"]
     session: str
-    viewers: int
+    viewers: int = Field(description="websocket viewers connected now")
+    loop_steps: int = Field(description="steps the session loop has taken since the server started")
+    step_ms: float | None = Field(
+        description="mean work time of the loop's recent steps (planning, acting, "
+        "publishing; not the pacing), milliseconds"
+    )

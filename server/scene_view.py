@@ -96,7 +96,7 @@ class SceneView:
     def _build_gui(self) -> None:
         gui = self.server.gui
         gui.configure_theme(
-            control_layout="fixed",
+            control_layout="collapsible",
             control_width="medium",
             dark_mode=False,
             show_logo=False,
@@ -275,14 +275,14 @@ class SceneView:
                 scene.remove_by_name(name)
             return
         apex, axis = np.array(cone["apex"]), np.array(cone["axis"])
-        length = math.hypot(world.width, world.height) * world.cell_size
+        length = _cone_length(apex, axis, math.hypot(world.width, world.height) * world.cell_size)
         vertices, faces = cone_mesh(apex, axis, 2 * math.radians(cone["sigma_deg"]), length)
         scene.add_mesh_simple(
             "/gesture/cone",
             vertices,
             faces,
             color=(255, 120, 40),
-            opacity=0.22,
+            opacity=0.18,
             side="double",
             cast_shadow=False,
             receive_shadow=False,
@@ -328,6 +328,13 @@ class SceneView:
             self._camera.image = image
             return
         self._camera.image = draw_marks(image, [d.bbox for d in look.detections])
+
+
+def _cone_length(apex: np.ndarray, axis: np.ndarray, longest: float) -> float:
+    """How far to draw the cone: to where its axis meets the floor, at most `longest` metres."""
+    if axis[2] < -1e-6:
+        return float(min(longest, apex[2] / -axis[2]))
+    return longest
 
 
 def _status_markdown(data: dict[str, Any]) -> str:

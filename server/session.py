@@ -17,6 +17,7 @@ import contextlib
 import copy
 import logging
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -56,6 +57,9 @@ class LoopSettings:
     belief: str = "histogram"
     step_interval_s: float = 0.5  # at least this long between loop steps, so people can follow
     continuous: bool = False  # after FIND start a new episode by itself (kiosk demos, benchmarks)
+    pause_after_find_s: float = (
+        2.0  # in continuous mode, how long the result stays up before the next episode
+    )
     reveal_target: bool = False  # show the true target (simulation only) to everyone
     layer: str = "belief"  # which map the 3D view shows: the fused belief or one modality
     use_embeddings: bool = True  # ground language with the embedding model when it is installed
@@ -116,7 +120,8 @@ class Session:
         self.planner: Planner = make_planner(self.settings.solver, self.model)
         self.plan_stats = PlanStats()
         self.episode = Episode(recording=0, pose=world.robot)
-        self.step_seconds: list[float] = []  # wall time of recent loop steps, for the benchmark
+        self.step_seconds: deque[float] = deque(maxlen=500)  # work time of recent loop steps (no pacing)
+        self.loop_steps = 0  # steps the loop has taken since the server started
 
     # --- lifecycle -------------------------------------------------------------------------
     async def open(self) -> None:
@@ -339,13 +344,14 @@ class Session:
                 self.episode.error = f"step failed: {exc}"
                 await self._publish()
             elapsed = time.perf_counter() - started
-            self.step_seconds = [*self.step_seconds[-499:], elapsed]
+            self.step_seconds.append(elapsed)
+            self.loop_steps += 1
             await asyncio.sleep(max(0.0, self.settings.step_interval_s - elapsed))
             if self.episode.status == "done" and self.settings.continuous and self._running.is_set():
                 await self._continue_after_find()
 
     async def _continue_after_find(self) -> None:
-        await asyncio.sleep(max(1.0, self.settings.step_interval_s))
+        await asyncio.sleep(self.settings.pause_after_find_s)
         if self._running.is_set():
             async with self._act_lock:
                 await self._new_episode(self.world, new_robot=self.robot_kind == "sim")
@@ -498,9 +504,9 @@ class Session:
             target = float(self.belief.probabilities().flat[self.world.target_cell])
         if not ep.history or ep.history[-1][0] != ep.step:
             ep.history.append((ep.step, frame.data["entropy"], frame.data["max_belief"], target))
-        await self._record("frame", frame.text)
         for listener in self._listeners:
             listener(frame)
+        await self._record("frame", frame.text)
 
     async def _record(self, kind: str, payload: dict[str, Any] | str) -> None:
         loop = asyncio.get_running_loop()

@@ -63,7 +63,13 @@ def test_login_cookie_lets_the_console_operate(client):
 
 
 def test_healthz_and_pages(client):
-    assert client.get("/healthz").json() == {"status": "ok", "session": "paused", "viewers": 0}
+    assert client.get("/healthz").json() == {
+        "status": "ok",
+        "session": "paused",
+        "viewers": 0,
+        "loop_steps": 0,
+        "step_ms": None,
+    }
     for page, marker in [("/", "operator console"), ("/watch", "LEGS · live"), ("/replay/1", "replay")]:
         response = client.get(page)
         assert response.status_code == 200 and marker in response.text
@@ -125,7 +131,8 @@ def test_drawn_ray_adds_a_gesture_cone_towards_the_window_cup(client):
     )
     assert response.status_code == 200
     cone = response.json()
-    assert cone["apex"] == [0.25, 4.25, 1.3] and cone["sigma_deg"] == pytest.approx(10.0)
+    minimum = client.get("/api/session").json()["config"]["gesture"]["sigma_min_deg"]
+    assert cone["apex"] == [0.25, 4.25, 1.3] and cone["sigma_deg"] == pytest.approx(minimum)  # one direction
     p = belief(frame(client))
     assert p[8, 8] > p[2, 7] and p[8, 8] > p[5, 2]
     f = frame(client)

@@ -108,6 +108,15 @@ def test_console_runs_a_search_and_shows_it_live(served: str, tmp_path: Path):
         assert page.evaluate("() => map.frame.belief") != uniform
         assert "the red cup" in page.inner_text("#instruction-shown")
 
+        box = page.locator("#map").bounding_box()  # drag a pointing ray: left edge, row 8, to the right
+        page.mouse.move(box["x"] + 0.03 * box["width"], box["y"] + 0.15 * box["height"])
+        page.mouse.down()
+        page.mouse.move(box["x"] + 0.5 * box["width"], box["y"] + 0.15 * box["height"], steps=8)
+        page.mouse.up()
+        page.wait_for_function("() => map.frame.cone !== null")
+        cone = page.evaluate("() => map.frame.cone")
+        assert cone["axis"][0] > 0.8 and abs(cone["axis"][1]) < 0.1
+
         frames_before = page.evaluate("() => window.__legsFrames")
         page.click("#run")
         page.wait_for_function(
@@ -124,9 +133,18 @@ def test_console_runs_a_search_and_shows_it_live(served: str, tmp_path: Path):
         page.screenshot(path=str(ARTIFACTS / "console.png"), full_page=True)
         page.click("#stop")
         page.wait_for_function("() => ['paused', 'done'].includes(map.frame.status)")
+        recording = page.evaluate("() => map.frame.recording")
+        replay = browser.new_page(viewport={"width": 1400, "height": 900})
+        replay.goto(f"{served}/replay/{recording}")
+        replay.wait_for_function("() => frames.length > 3")
+        replay.locator("#slider").fill("1")
+        assert replay.inner_text("#pos").startswith("2 /")
+        replay.screenshot(path=str(ARTIFACTS / "replay.png"))
         watch = browser.new_page(viewport={"width": 1400, "height": 900})
         watch.goto(f"{served}/watch")
         watch.wait_for_function("() => window.__legsFrames >= 1")
+        watch.frame_locator("#view3d-frame").locator("canvas").first.wait_for(timeout=30_000)
+        time.sleep(3)
         assert watch.locator("#run").count() == 0 and watch.locator("#stop").count() == 0
         watch.screenshot(path=str(ARTIFACTS / "watch.png"))
         browser.close()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import socket
 import time
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from server_support import AUTH, make_settings
@@ -49,3 +50,17 @@ def test_scene_view_draws_the_session(tmp_path):
                 time.sleep(0.05)
     finally:
         server.stop()
+
+
+def test_heatmap_image_has_the_map_y_axis_pointing_up():
+    from legs_core.world import load_scene
+    from server.scene_view import PIXELS_PER_CELL, layer_image
+    from server.stream import quantise
+
+    world = load_scene("kitchen")
+    values = np.zeros(world.shape)
+    values[0, 1] = 1.0  # cell (x=1, y=0): bottom row of the map, second column
+    image = layer_image({"layer": "belief", "belief": quantise(values)[0], "layers": {}}, world)
+    hot = np.argwhere(image.sum(axis=2) == image.sum(axis=2).max())
+    rows, cols = hot[:, 0] // PIXELS_PER_CELL, hot[:, 1] // PIXELS_PER_CELL
+    assert set(rows) == {world.height - 1} and set(cols) == {1}  # image row 0 is the top: the map's largest y
