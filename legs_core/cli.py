@@ -14,14 +14,48 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pomdp_py's MOS impor
 
 
 def _bench(argv: list[str]) -> int:
-    benches: dict[str, Callable[[list[str]], int]] = {}
-    from .experiments import speed
-
-    benches["speed"] = speed.main
-    if not argv or argv[0] not in benches:
-        print(f"usage: legs bench {{{','.join(benches)}}} [options]", file=sys.stderr)
+    names = ("speed", "solvers", "modality", "entropy", "perception")
+    if not argv or argv[0] not in names:
+        print(f"usage: legs bench {{{','.join(names)}}} [options]", file=sys.stderr)
         return 2
-    return benches[argv[0]](argv[1:])
+    name, rest = argv[0], argv[1:]
+    if name == "speed":
+        from .experiments import speed
+
+        return speed.main(rest)
+    if name == "perception":
+        from .perception.bench import main_bench
+
+        return main_bench(rest)
+    from .experiments import benches
+
+    return benches.main(name, rest)
+
+
+def _perception(command: str) -> Callable[[list[str]], int]:
+    def run(argv: list[str]) -> int:
+        from .perception import cli
+
+        return int(getattr(cli, f"main_{command}")(argv))
+
+    return run
+
+
+def _eval(argv: list[str]) -> int:
+    if not argv or argv[0] not in ("gesture", "grounding"):
+        print("usage: legs eval {gesture,grounding} --dataset DIR", file=sys.stderr)
+        return 2
+    return _perception(f"eval_{argv[0]}")(argv[1:])
+
+
+def _serve(argv: list[str]) -> int:
+    try:
+        from server.cli import main_serve
+    except ImportError as exc:
+        print(f"error: the dashboard is not installed here ({exc}); install with pip install -e '.[all]'",
+              file=sys.stderr)
+        return 1
+    return int(main_serve(argv))
 
 
 def _scene(argv: list[str]) -> int:
@@ -49,7 +83,15 @@ def _scene(argv: list[str]) -> int:
     return 0
 
 
-COMMANDS: dict[str, Callable[[list[str]], int]] = {"bench": _bench, "scene": _scene}
+COMMANDS: dict[str, Callable[[list[str]], int]] = {
+    "serve": _serve,
+    "bench": _bench,
+    "scene": _scene,
+    "gesture": _perception("gesture"),
+    "ground": _perception("ground"),
+    "transcribe": _perception("transcribe"),
+    "eval": _eval,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,7 +37,7 @@ class VisionConfig:
 class GestureConfig:
     """Pointing cone, Eq. 6. sigma_g = max(sigma_min, spread_scale * spread of the vectors)."""
 
-    sigma_min_deg: float = 10.0
+    sigma_min_deg: float = 15.0  # the paper's fixed single-vector opening (Table 1) as the floor
     spread_scale: float = 1.0
     single_vector_opening_deg: float = 15.0  # paper, Table 1: opening for single-vector cones
 
@@ -46,13 +46,14 @@ class GestureConfig:
 class LanguageConfig:
     """Similarity to likelihood, Eq. 5: P_l = eps_minus + (eps_plus - eps_minus) * kappa.
 
-    Cells with no candidate object get `background_kappa`: an unseen object there may still
-    match, so it sits between a poor match and a good one.
+    Cells with no candidate object get `background_kappa`: a grounder that saw the scene would
+    likely have marked the target had it stood there, so an unmarked cell scores like a poor match
+    (MiniLM gives unrelated phrases about 0.2).
     """
 
     eps_minus: float = 0.1
     eps_plus: float = 0.9
-    background_kappa: float = 0.5
+    background_kappa: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,27 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
+class HumanConfig:
+    """The simulated instructor of the experiments (legs_core/sim/human.py).
+
+    Pointing: the aim misses by a half-normal angle whose mean, sigma * sqrt(2/pi) = 14.4 deg, is
+    the gesture cone's measured error in the paper (Table 1); each landmark adds pose-estimation
+    jitter. Utterances: how often people name only the category, add the colour, or add where the
+    object stands; synonyms (cup/mug) and speech-recognition word errors at the given rates.
+    """
+
+    aim_error_deg: float = 18.05
+    vector_noise_deg: float = 6.0
+    wrist_height: float = 1.3
+    min_distance: int = 2  # cells between the person and the target
+    max_distance: int = 6
+    p_category_only: float = 0.3
+    p_with_attribute: float = 0.4  # the rest also say where it stands
+    synonym_rate: float = 0.3
+    asr_error_rate: float = 0.08
+
+
+@dataclass(frozen=True)
 class LegsConfig:
     vision: VisionConfig = field(default_factory=VisionConfig)
     gesture: GestureConfig = field(default_factory=GestureConfig)
@@ -109,6 +131,7 @@ class LegsConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     belief: BeliefConfig = field(default_factory=BeliefConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    human: HumanConfig = field(default_factory=HumanConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -20,6 +20,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 HEADING_VECTORS = ((1, 0), (0, 1), (-1, 0), (0, -1))
+# what an object may stand on, by the height of its base above the floor in metres
+PLACES = (("floor", 0.0), ("chair", 0.45), ("table", 0.75), ("counter", 0.9), ("shelf", 1.6))
 
 
 class SceneError(ValueError):
@@ -53,6 +55,11 @@ class SceneObject:
     def description(self) -> str:
         """The phrase a grounder compares an instruction with, e.g. 'red ceramic cup'."""
         return " ".join([*self.attributes.values(), self.category])
+
+    @property
+    def place(self) -> str:
+        """Where it stands, in words: the furniture nearest its height ('table')."""
+        return min(PLACES, key=lambda p: abs(p[1] - self.height))[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +105,12 @@ class World:
     @property
     def target_cell(self) -> int | None:
         return None if self.target is None else self.cell_index(*self.object(self.target).cell)
+
+    def lookalikes(self, object_id: str) -> list[SceneObject]:
+        """The objects a category detector cannot tell from `object_id` (itself included): same
+        category and attributes. These are what a LOOK detects when searching for it."""
+        ref = self.object(object_id)
+        return [o for o in self.objects if o.category == ref.category and o.attributes == ref.attributes]
 
     def object_mask(self) -> np.ndarray:
         mask = np.zeros(self.shape, dtype=bool)

@@ -22,7 +22,7 @@ import numpy as np
 from ..belief import HistogramBelief, uniform_prior
 from ..config import LegsConfig
 from ..domain import Action, pack_pose
-from ..observation import cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
+from ..observation import LookalikeMap, cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
 from ..planning import POUCT, PlanningModel
 from ..sim.scenarios import random_scene
 
@@ -73,6 +73,7 @@ def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, floa
     pose = pack_pose(world, world.robot)
     looks = [model.sensor.sample(pose, objects, rng) for _ in range(16)]
     belief = HistogramBelief(uniform_prior(~world.obstacles))
+    seen = LookalikeMap(world, cfg.vision)
     fused = fuse(cfg.fusion, vision=model.sensor.loglik(looks[0]))
     alone, full = [], []
     for i in range(repeats):
@@ -81,7 +82,7 @@ def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, floa
         t1 = time.perf_counter()
         loglik = fuse(
             cfg.fusion,
-            vision=model.sensor.loglik(looks[i % len(looks)]),
+            vision=model.sensor.loglik(looks[i % len(looks)], seen),
             gesture=gesture_loglik(cone, points, world.shape),
             language=language_loglik(kappa, cfg.language),
         )

@@ -3,11 +3,12 @@
 from .fusion import fuse
 from .gesture import GestureCone, cell_points, gesture_cone, gesture_loglik
 from .language import kappa_map, language_loglik
-from .vision import FanSensor, VisionObservation
+from .vision import FanSensor, LookalikeMap, VisionObservation
 
 __all__ = [
     "FanSensor",
     "GestureCone",
+    "LookalikeMap",
     "VisionObservation",
     "cell_points",
     "fuse",

@@ -9,9 +9,16 @@ An observation is the set of visible cells where an object was detected. The det
 the target from a look-alike (the state is object-independent), so for a hypothesised target cell t
 in the fan the likelihood ratio against "t is not the target" is
     detected:      p(t) / q(t)              not detected: (1 - p(t)) / (1 - q(t))
-with q(t) = rho * p(t) + (1 - rho) * fp the chance of a detection at t when the target is elsewhere
-(rho: prior density of look-alike objects, fp: false-positive rate). Cells outside the fan: ratio 1.
-This is Eq. 4 turned into a normalisable observation model; the log of it is what fusion adds.
+with q(t) = occ(t) * p(t) + (1 - occ(t)) * fp the chance of a detection at t when the target is
+elsewhere; fp is the false-positive rate and occ(t) the probability that a look-alike stands at t.
+Cells outside the fan: ratio 1. This is Eq. 4 turned into a normalisable observation model; its log
+is what fusion adds.
+
+occ starts at the prior density rho of look-alikes and is itself updated by Bayes after each LOOK
+(`LookalikeMap`). That matters: seeing the same object ten times proves ten times that an object is
+there, not that it is the target, so the evidence for t = A from repeated detections at A is
+bounded by 1 / rho instead of growing without limit; without it the belief collapses onto the
+first look-alike the robot sees.
 """
 
 from __future__ import annotations
@@ -42,20 +49,27 @@ class FanSensor:
         self.world = world
         self.cfg = cfg
         self.start, self.cells, self.p = _fan_tables(world, cfg)
-        self.q = cfg.object_density * self.p + (1.0 - cfg.object_density) * cfg.false_positive
 
     def fan(self, pose: int) -> tuple[np.ndarray, np.ndarray]:
         """Visible cells from a packed pose and their detection probabilities P_v."""
         lo, hi = self.start[pose], self.start[pose + 1]
         return self.cells[lo:hi], self.p[lo:hi]
 
-    def loglik(self, obs: VisionObservation) -> np.ndarray:
-        """(H, W) log-likelihood ratio of `obs` for each hypothesised target cell."""
+    def loglik(self, obs: VisionObservation, lookalikes: LookalikeMap | None = None) -> np.ndarray:
+        """(H, W) log-likelihood ratio of `obs` for each hypothesised target cell.
+
+        With a `LookalikeMap` the ratio uses its occupancy (and the map is then updated by `obs`);
+        without one, the prior density rho."""
         lo, hi = self.start[obs.pose], self.start[obs.pose + 1]
-        cells, p, q = self.cells[lo:hi], self.p[lo:hi], self.q[lo:hi]
+        cells, p = self.cells[lo:hi], self.p[lo:hi]
+        occ = self.cfg.object_density if lookalikes is None else lookalikes.occupancy[cells]
+        q = occ * p + (1.0 - occ) * self.cfg.false_positive
         seen = np.isin(cells, np.fromiter(obs.detections, dtype=np.int64, count=len(obs.detections)))
+        ratio_log = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
+        if lookalikes is not None:  # Bayes for "a look-alike stands here", given the same detections
+            lookalikes.occupancy[cells] = occ * np.exp(ratio_log)
         out = np.zeros(self.world.n_cells)
-        out[cells] = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
+        out[cells] = ratio_log
         return out.reshape(self.world.shape)
 
     def sample(self, pose: int, object_cells: np.ndarray, rng: np.random.Generator) -> VisionObservation:
@@ -65,6 +79,13 @@ class FanSensor:
         chance = np.where(occupied, p, self.cfg.false_positive)
         hits = cells[rng.random(len(cells)) < chance]
         return VisionObservation(pose, frozenset(int(c) for c in hits))
+
+
+class LookalikeMap:
+    """occ(c): the probability that a look-alike of the target (not the target) stands at cell c."""
+
+    def __init__(self, world: World, cfg: VisionConfig) -> None:
+        self.occupancy = np.full(world.n_cells, cfg.object_density)
 
 
 def detection_probability(cfg: VisionConfig, theta_diff: np.ndarray, r: np.ndarray) -> np.ndarray:

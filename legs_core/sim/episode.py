@@ -2,7 +2,10 @@
 
 Human input (gesture, language) arrives as log-likelihood maps before the first step, the way an
 instruction precedes the search; vision arrives after every LOOK from the fan sensor drawn against
-the true objects. The episode ends at FIND or after `max_steps` actions (a failure).
+the true objects. The robot's detector looks for the kind of object it is sent for, so it fires on
+the target and on its look-alikes (same category and attributes, `World.lookalikes`), never on
+other objects: telling look-alikes apart is what the human's words and pointing are for. The
+episode ends at FIND or after `max_steps` actions (a failure).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import numpy as np
 from ..belief import Belief, HistogramBelief, ParticleBelief, entropy, max_belief, uniform_prior
 from ..config import LegsConfig
 from ..domain import Action, pack_pose, step_reward
-from ..observation import VisionObservation, fuse
+from ..observation import LookalikeMap, VisionObservation, fuse
 from ..planning import PLANNERS, Planner, PlanningModel
 from ..world import World
 
@@ -70,8 +73,10 @@ def run_episode(
     target = world.target_cell
     if target is None:
         raise ValueError(f"scene {world.name!r} has no target: a simulated episode needs one")
-    object_cells = np.array([world.cell_index(*o.cell) for o in world.objects])
+    assert world.target is not None
+    object_cells = np.array([world.cell_index(*o.cell) for o in world.lookalikes(world.target)])
     pose = pack_pose(world, world.robot)
+    lookalikes = LookalikeMap(world, cfg.vision)
     for loglik in instructions:
         belief.update(Action.LOOK, loglik)
     trace = [_record("START", belief, target)]
@@ -84,7 +89,7 @@ def run_episode(
             pose = int(model.next_pose[pose, action])
         elif action == Action.LOOK:
             observation = model.sensor.sample(pose, object_cells, rng)
-            belief.update(action, fuse(cfg.fusion, vision=model.sensor.loglik(observation)))
+            belief.update(action, fuse(cfg.fusion, vision=model.sensor.loglik(observation, lookalikes)))
         else:
             named = model.find_target(belief.probabilities(), pose)
         reward += discount * step_reward(cfg.reward, action, named == target)

@@ -1,0 +1,126 @@
+"""Trials, their seeds and where they run: in this process, a local process pool, or a Ray cluster.
+
+A trial is fully described by a picklable `TrialSpec` made in the parent process: the scene, the
+human's instruction (kappa already computed, so workers never load an embedding model), the
+config and the seed. The same specs give the same rows on every executor, in spec order.
+"""
+
+from __future__ import annotations
+
+import sys
+import zlib
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from ..config import LegsConfig
+from ..planning import PlanningModel
+from ..sim.episode import make_belief, make_planner, run_episode
+from ..sim.human import Instruction
+from ..world import World
+
+EXECUTORS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    group: dict[str, str]  # what the trial is an instance of: environment, condition, solver, belief
+    trial: int
+    seed: int
+    world: dict[str, Any]
+    config: dict[str, Any]
+    planner: str = "pouct"
+    belief: str = "histogram"
+    instruction: Instruction | None = None
+    max_steps: int = 200
+    trace: bool = False  # keep the per-step max- and target-belief
+    extra: dict[str, Any] = field(default_factory=dict)  # carried into the row as it is
+
+
+def trial_seed(base: int, group: dict[str, str], trial: int) -> int:
+    """A seed for one trial from the run's seed, the group's name and the trial's number."""
+    key = zlib.crc32("/".join(f"{k}={v}" for k, v in sorted(group.items())).encode())
+    return int(np.random.SeedSequence([base, key, trial]).generate_state(1)[0])
+
+
+def run_trial(spec: TrialSpec) -> dict[str, Any]:
+    """One episode; a flat row of what it did (plus the belief traces when asked)."""
+    world = World.from_dict(spec.world)
+    config = LegsConfig.from_dict(spec.config)
+    rng = np.random.default_rng(spec.seed)
+    model = PlanningModel.build(world, config)
+    instructions = spec.instruction.logliks(world, config) if spec.instruction else []
+    result = run_episode(
+        model,
+        make_planner(spec.planner, model),
+        make_belief(spec.belief, world, config, rng),
+        rng,
+        instructions,
+        spec.max_steps,
+    )
+    row: dict[str, Any] = {
+        **spec.group,
+        "trial": spec.trial,
+        "seed": spec.seed,
+        "success": bool(result.success),
+        "steps": result.steps,
+        "seconds": result.seconds,
+        "discounted_reward": result.discounted_reward,
+        **spec.extra,
+    }
+    if spec.trace:
+        row["max_belief_trace"] = [s.max_belief for s in result.trace]
+        row["target_belief_trace"] = [s.target_belief for s in result.trace]
+    return row
+
+
+def execute(
+    specs: Sequence[TrialSpec], workers: int = 1, executor: str = "local", address: str | None = None
+) -> list[dict[str, Any]]:
+    """Run every spec; rows come back in spec order whatever ran them."""
+    if executor == "ray":
+        return _execute_ray(specs, address)
+    if executor != "local":
+        raise ValueError(f"unknown executor {executor!r}; expected one of {EXECUTORS}")
+    if workers <= 1:
+        return [run_trial(s) for s in _progress(specs, len(specs))]
+    rows: list[dict[str, Any] | None] = [None] * len(specs)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_trial, s): i for i, s in enumerate(specs)}
+        for future in _progress(as_completed(futures), len(specs)):
+            rows[futures[future]] = future.result()
+    return [r for r in rows if r is not None]
+
+
+def _execute_ray(specs: Sequence[TrialSpec], address: str | None) -> list[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the ray executor needs the cluster extra: pip install 'legs[cluster]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(run_trial)
+        refs = [remote.remote(s) for s in specs]
+        index = {ref: i for i, ref in enumerate(refs)}
+        rows: list[dict[str, Any] | None] = [None] * len(specs)
+        pending = list(refs)
+        with _progress(None, len(specs)) as bar:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                rows[index[done[0]]] = ray.get(done[0])
+                bar.update(1)
+        return [r for r in rows if r is not None]
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _progress(items: Iterable[Any] | None, total: int) -> Any:
+    """A progress bar on stderr: trials done, rate and time left."""
+    return tqdm(items, total=total, unit="trial", file=sys.stderr, dynamic_ncols=True, disable=None)

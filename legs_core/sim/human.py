@@ -1,0 +1,157 @@
+"""The simulated human who instructs the robot: where they stand, where they point, what they say.
+
+The seven instruction conditions of the paper's Table 4:
+- none: no instruction;
+- gesture / language / multimodal: pointing at the target, describing it, or both;
+- wrong_gesture: pointing at a distractor (no words);
+- wrong_language: describing a distractor (no pointing);
+- conflicted: pointing at one distractor and describing another (the same one if there is only one).
+A distractor here is any object other than the target, chosen at random.
+
+Language: an utterance names the category, optionally with the colour and where the object
+stands; a synonym may replace the category and speech recognition may garble words (HumanConfig).
+kappa per object is the sentence-embedding similarity between the utterance and the object's
+description (legs_core.perception.embeddings: MiniLM offline, lexical without torch).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import LegsConfig
+from ..observation import GestureCone, cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
+from ..observation.gesture import sample_pointing_vectors
+from ..world import SceneObject, World
+
+CONDITIONS = ("none", "gesture", "language", "multimodal", "wrong_gesture", "wrong_language", "conflicted")
+SYNONYMS = {
+    "cup": ("mug",),
+    "bottle": ("flask",),
+    "book": ("notebook",),
+    "bowl": ("dish",),
+    "plant": ("flower pot",),
+    "box": ("carton",),
+    "can": ("tin",),
+    "phone": ("cell phone",),
+}
+# words speech recognition commonly confuses with them (near-homophones)
+CONFUSIONS = {
+    "cup": "cap", "mug": "muck", "red": "read", "blue": "blew", "bowl": "ball", "box": "books",
+    "can": "con", "book": "brook", "green": "grain", "white": "wide", "table": "cable", "floor": "flow",
+    "shelf": "self", "chair": "share", "counter": "counted", "plant": "plan", "phone": "fun",
+}
+Similarity = Callable[[str, Sequence[str]], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Instruction:
+    """What the human gave: a pointing cone and / or an utterance with its kappa per cell."""
+
+    condition: str
+    cone: GestureCone | None = None
+    pointed_at: str | None = None
+    utterance: str | None = None
+    described: str | None = None
+    kappa_by_cell: dict[int, float] | None = None
+
+    def logliks(self, world: World, config: LegsConfig) -> list[np.ndarray]:
+        """The fused log-likelihood map of the instruction (Eq. 1), as a list of one or none."""
+        gesture = None if self.cone is None else gesture_loglik(self.cone, cell_points(world), world.shape)
+        language = None
+        if self.kappa_by_cell is not None:
+            language = language_loglik(kappa_map(world.shape, self.kappa_by_cell, config.language), config.language)
+        if gesture is None and language is None:
+            return []
+        return [fuse(config.fusion, gesture=gesture, language=language)]
+
+
+def description(obj: SceneObject) -> str:
+    """The phrase a grounder scores: colour, category and where it stands."""
+    return f"{obj.description} on the {obj.place}"
+
+
+def instruct(
+    world: World, condition: str, rng: np.random.Generator, config: LegsConfig, similarity: Similarity
+) -> Instruction:
+    """Draw the human's instruction under `condition` for the scene's target."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
+    assert world.target is not None
+    target = world.object(world.target)
+    others = [o for o in world.objects if o.id != target.id]
+    if condition != "none" and condition.startswith(("wrong", "conflicted")) and not others:
+        raise ValueError(f"condition {condition!r} needs a distractor; scene {world.name!r} has none")
+    picks = list(rng.permutation(len(others))) if others else []
+    wrong_a = others[picks[0]] if others else target
+    wrong_b = others[picks[1]] if len(others) > 1 else wrong_a
+    point = {"gesture": target, "multimodal": target, "wrong_gesture": wrong_a, "conflicted": wrong_a}.get(condition)
+    say = {"language": target, "multimodal": target, "wrong_language": wrong_a, "conflicted": wrong_b}.get(condition)
+    cone = None if point is None else pointing_cone(world, point, rng, config)
+    utterance = None if say is None else utter(say, rng, config)
+    kappa = None
+    if utterance is not None:
+        scores = similarity(utterance, [description(o) for o in world.objects])
+        kappa = {world.cell_index(*o.cell): float(k) for o, k in zip(world.objects, scores, strict=True)}
+    return Instruction(
+        condition,
+        cone,
+        None if point is None else point.id,
+        utterance,
+        None if say is None else say.id,
+        kappa,
+    )
+
+
+def pointing_cone(world: World, obj: SceneObject, rng: np.random.Generator, config: LegsConfig) -> GestureCone:
+    """The cone of a person standing a few cells away and pointing at `obj` (Eq. 6)."""
+    h = config.human
+    cs = world.cell_size
+    target = np.array([(obj.cell[0] + 0.5) * cs, (obj.cell[1] + 0.5) * cs, obj.height])
+    stand = _standing_cell(world, obj, rng, h.min_distance, h.max_distance)
+    body = np.array([(stand[0] + 0.5) * cs, (stand[1] + 0.5) * cs, h.wrist_height])
+    toward = target[:2] - body[:2]
+    wrist = body + np.append(0.3 * toward / np.linalg.norm(toward), 0.0)  # an arm's length out
+    vectors = sample_pointing_vectors(wrist, target, rng, h.aim_error_deg, h.vector_noise_deg)
+    return gesture_cone(wrist, vectors, config.gesture)
+
+
+def utter(obj: SceneObject, rng: np.random.Generator, config: LegsConfig) -> str:
+    """What a person says to mean `obj`, after speech recognition."""
+    h = config.human
+    noun = obj.category
+    if obj.category in SYNONYMS and rng.random() < h.synonym_rate:
+        noun = str(rng.choice(SYNONYMS[obj.category]))
+    style = rng.random()
+    color = " ".join(obj.attributes.values())
+    if style < h.p_category_only:
+        words = f"the {noun}"
+    elif style < h.p_category_only + h.p_with_attribute:
+        words = f"the {color} {noun}"
+    else:
+        words = f"the {color} {noun} on the {obj.place}"
+    return " ".join(
+        CONFUSIONS.get(w, w) if rng.random() < h.asr_error_rate else w for w in f"find {words}".split()
+    )
+
+
+def _standing_cell(
+    world: World, obj: SceneObject, rng: np.random.Generator, lo: int, hi: int
+) -> tuple[int, int]:
+    occupied = {o.cell for o in world.objects} | {(world.robot.x, world.robot.y)}
+    candidates = [
+        (x, y)
+        for y in range(world.height)
+        for x in range(world.width)
+        if world.is_free(x, y)
+        and (x, y) not in occupied
+        and lo <= max(abs(x - obj.cell[0]), abs(y - obj.cell[1])) <= hi
+    ]
+    if not candidates:  # a tiny room: anywhere free but on an object
+        candidates = [
+            (x, y) for y in range(world.height) for x in range(world.width)
+            if world.is_free(x, y) and (x, y) not in occupied
+        ]
+    return candidates[int(rng.integers(len(candidates)))]
