@@ -58,14 +58,14 @@ def cone_mesh(
 
 
 def layer_image(frame: dict[str, Any], world: World) -> np.ndarray:
-    """RGB image of the frame's chosen layer, one block of pixels per cell, +y up."""
+    """RGB image of the frame's chosen layer, one block of pixels per cell, row 0 = map row 0."""
     name = frame.get("layer", "belief")
     text = frame["belief"] if name == "belief" else frame["layers"].get(name)
     h, w = world.shape
     values = np.zeros(h * w) if text is None else dequantise(text, 1.0)
     rgb = colourise(values.reshape(h, w)).astype(float)
     rgb[world.obstacles] = OBSTACLE
-    rgb = rgb.astype(np.uint8)[::-1]  # image row 0 is the top: the map's largest y
+    rgb = rgb.astype(np.uint8)  # viser lays image row 0 along the image's -y edge: map row 0, as it is
     return np.repeat(np.repeat(rgb, PIXELS_PER_CELL, axis=0), PIXELS_PER_CELL, axis=1)
 
 
@@ -96,12 +96,9 @@ class SceneView:
     def _build_gui(self) -> None:
         gui = self.server.gui
         gui.configure_theme(
-            control_layout="collapsible",
-            control_width="medium",
-            dark_mode=False,
-            show_logo=False,
-            brand_color=(40, 90, 200),
+            control_width="medium", dark_mode=False, show_logo=False, brand_color=(40, 90, 200)
         )
+        gui.main_panel.dock_right()
         self._status = gui.add_markdown("**LEGS** — waiting for the session")
         gui.add_html(
             f'<div style="font:12px sans-serif;padding:0 4px">'
@@ -109,6 +106,7 @@ class SceneView:
             f'<div style="display:flex;justify-content:space-between"><span>0</span>'
             f"<span>belief / likelihood (relative to the best cell)</span><span>max</span></div></div>"
         )
+        self._camera = gui.add_image(np.full((120, 160, 3), 230, dtype=np.uint8), label="Robot camera")
         empty = (np.zeros(1), np.zeros(1))
         self._entropy = gui.add_uplot(
             empty,
@@ -132,7 +130,6 @@ class SceneView:
             visible=False,
             scales={**_STEP_SCALES, "y": {"auto": False, "range": [0, 1]}},
         )
-        self._camera = gui.add_image(np.full((120, 160, 3), 230, dtype=np.uint8), label="Robot camera")
 
     # --- drawing ------------------------------------------------------------------------------
     def _draw_forever(self) -> None:
@@ -302,7 +299,11 @@ class SceneView:
             "/gesture/head", radius=0.12, color=(240, 200, 170), position=(body[0], body[1], 1.5)
         )
         scene.add_line_segments(
-            "/gesture/arm", np.array([[shoulder, apex]]), colors=(240, 200, 170), line_width=6.0
+            "/gesture/arm",
+            np.array([[shoulder, apex]]),
+            colors=(240, 200, 170),
+            thickness=6.0,
+            thickness_units="screen",
         )
 
     def _draw_charts(self, session: Session, reveal: bool) -> None:

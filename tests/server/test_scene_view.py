@@ -52,7 +52,7 @@ def test_scene_view_draws_the_session(tmp_path):
         server.stop()
 
 
-def test_heatmap_image_has_the_map_y_axis_pointing_up():
+def test_heatmap_image_rows_are_map_rows():
     from legs_core.world import load_scene
     from server.scene_view import PIXELS_PER_CELL, layer_image
     from server.stream import quantise
@@ -63,4 +63,5 @@ def test_heatmap_image_has_the_map_y_axis_pointing_up():
     image = layer_image({"layer": "belief", "belief": quantise(values)[0], "layers": {}}, world)
     hot = np.argwhere(image.sum(axis=2) == image.sum(axis=2).max())
     rows, cols = hot[:, 0] // PIXELS_PER_CELL, hot[:, 1] // PIXELS_PER_CELL
-    assert set(rows) == {world.height - 1} and set(cols) == {1}  # image row 0 is the top: the map's largest y
+    # viser lays image row 0 along the -y edge of the image plane (seen in the browser test's screenshot)
+    assert set(rows) == {0} and set(cols) == {1}
