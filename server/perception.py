@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import importlib
 import io
+import tempfile
 from types import ModuleType
 
 import numpy as np
 
 from legs_core.config import GestureConfig
 from legs_core.observation import GestureCone
+from legs_core.world import World
 
 
 class PerceptionUnavailable(RuntimeError):
@@ -44,13 +46,20 @@ def decode_image(data: bytes) -> np.ndarray:
         raise ValueError(f"file: not a decodable image ({exc})") from None
 
 
-def transcribe(audio: bytes, hotwords: list[str]) -> str:
-    """The words in an audio clip (blocking), biased towards the scene's object words."""
+def transcribe(audio: bytes, suffix: str, world: World) -> str:
+    """The words in an audio clip (blocking), biased towards the words of the scene's objects."""
     speech = _module("speech")
-    try:
-        text: str = speech.transcribe(audio, hotwords=hotwords)
-    except ImportError as exc:
-        raise PerceptionUnavailable(f"perception not installed: speech model ({exc})") from None
+    with tempfile.NamedTemporaryFile(suffix=suffix) as clip:
+        clip.write(audio)
+        clip.flush()
+        try:
+            recognizer = speech.speech_recognizer()
+            transcript = recognizer.transcribe(clip.name, hotwords=speech.scene_hotwords(world))
+        except ImportError as exc:
+            raise PerceptionUnavailable(f"perception not installed: speech model ({exc})") from None
+        except speech.SpeechError as exc:
+            raise ValueError(f"file: {str(exc).replace(clip.name, 'the recording')}") from None
+    text: str = transcript.text
     return text
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import asyncio
+import re
+from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, File, HTTPException, Request, UploadFile, status
@@ -26,11 +28,11 @@ async def instruction(body: Instruction, session: SessionDep) -> GroundingOut:
 @router.post("/speech", summary="A spoken instruction (audio upload): transcribed, then grounded")
 async def speech(request: Request, session: SessionDep, file: Annotated[UploadFile, File()]) -> SpeechOut:
     audio = await read_upload(file, AUDIO)
-    hotwords = sorted({w for o in session.world.objects for w in o.description.split()})
+    suffix = Path(file.filename or "").suffix.lower()
+    suffix = suffix if re.fullmatch(r"\.[a-z0-9]{1,5}", suffix) else ".webm"  # only a hint for the decoder
     loop = asyncio.get_running_loop()
-    text = (
-        await loop.run_in_executor(request.app.state.perception_pool, transcribe, audio, hotwords)
-    ).strip()
+    pool = request.app.state.perception_pool
+    text = (await loop.run_in_executor(pool, transcribe, audio, suffix, session.world)).strip()
     await session.record_input({"modality": "speech", "transcript": text, "bytes": len(audio)})
     if not text:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, "file: no words heard in the recording")

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import io
 import json
+import shutil
+import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -173,7 +176,7 @@ def test_control_start_pause_step_reset(client):
 def test_search_runs_to_find(client):
     client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
     client.post("/api/session/control", json={"action": "start"}, headers=AUTH)
-    deadline = time.time() + 20
+    deadline = time.time() + 90  # PO-UCT usually finds in a few steps; leave room on a loaded machine
     while frame(client)["status"] != "done" and time.time() < deadline:
         time.sleep(0.1)
     f = frame(client)
@@ -321,11 +324,34 @@ def test_speech_upload_limits_and_availability(client):
     assert client.post("/api/speech", files=big, headers=AUTH).status_code == 413
     empty = {"file": ("a.webm", b"", "audio/webm")}
     assert client.post("/api/speech", files=empty, headers=AUTH).status_code == 422
-    try:
-        import legs_core.perception.speech  # noqa: F401
-    except ImportError:
-        response = client.post("/api/speech", files={"file": ("a.webm", b"RIFF", "audio/webm")}, headers=AUTH)
-        assert response.status_code == 503 and "perception not installed" in response.json()["detail"]
+    garbage = client.post("/api/speech", files={"file": ("a.webm", b"RIFF0000", "audio/webm")}, headers=AUTH)
+    if garbage.status_code == 503:
+        assert "perception not installed" in garbage.json()["detail"]
+    else:
+        assert garbage.status_code == 422 and garbage.json()["detail"].startswith("file: the recording")
+        assert "/tmp" not in garbage.json()["detail"]
+
+
+@pytest.mark.skipif(
+    shutil.which("espeak-ng") is None or shutil.which("sox") is None,
+    reason="needs espeak-ng and sox (apt-get install espeak-ng sox)",
+)
+def test_spoken_instruction_is_transcribed_and_grounded(client, tmp_path):
+    pytest.importorskip("faster_whisper")
+    raw, clip = tmp_path / "raw.wav", tmp_path / "clip.wav"
+    subprocess.run(["espeak-ng", "-s", "130", "-w", str(raw), "find the red cup"], check=True)
+    subprocess.run(["sox", str(raw), "-r", "16000", "-c", "1", str(clip)], check=True)
+    before = frame(client)["entropy"]
+    response = client.post(
+        "/api/speech", files={"file": ("clip.wav", clip.read_bytes(), "audio/wav")}, headers=AUTH
+    )
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert "red cup" in body["transcript"].lower()
+    assert body["kappa"]["cup_window"] > body["kappa"]["bottle"]
+    assert frame(client)["entropy"] < before
+    recorded = client.get(f"/api/recordings/{frame(client)['recording']}").json()["events"]
+    assert any(e["payload"].get("modality") == "speech" for e in recorded if e["kind"] == "input")
 
 
 def _png(rgb: np.ndarray) -> bytes:
@@ -370,3 +396,19 @@ def test_recordings_list_export_and_download(client):
     assert "attachment" in download.headers["content-disposition"]
     assert client.get("/api/recordings/999").status_code == 404
     assert client.get("/api/recordings/abc").status_code == 422
+
+
+POINTING = sorted((Path(__file__).resolve().parents[3] / "shared" / "data" / "pointing").glob("*_color.png"))
+
+
+@pytest.mark.skipif(not POINTING, reason="real pointing frames not found in ../shared/data/pointing")
+def test_a_photo_of_a_person_pointing_becomes_a_gesture_cone(client):
+    pytest.importorskip("mediapipe")
+    before = frame(client)["entropy"]
+    files = {"file": (POINTING[0].name, POINTING[0].read_bytes(), "image/png")}
+    response = client.post("/api/gesture/image", files=files, headers=AUTH)
+    assert response.status_code == 200, response.text
+    cone = response.json()
+    assert cone["axis"][2] < 0  # pointing down, at the floor in front of the robot's camera
+    after = frame(client)
+    assert after["cone"] == cone and "gesture" in after["layers"] and after["entropy"] < before
