@@ -1,7 +1,8 @@
 """A session: one robot, its world, belief, planner and the loop that drives them (DESIGN.md step 2).
 
 The loop does what `legs_core.sim.episode.run_episode` does, one step at a time and with a Robot:
-plan -> act -> on LOOK the robot's detections become a VisionObservation, fused (Eq. 1) into the
+plan -> act -> on LOOK the robot's detections of the objects the instruction asks for (a look-alike
+detector) become a VisionObservation, scored against the look-alike map, fused (Eq. 1) into the
 belief (Eq. 3) -> FIND names `model.find_target`. Planning runs on the session's planner thread and
 robot calls on worker threads, so the event loop (REST, websockets, STOP) never waits on them.
 
@@ -28,7 +29,7 @@ import numpy as np
 from legs_core.belief import Belief, entropy, max_belief
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
-from legs_core.observation import GestureCone, VisionObservation, fuse
+from legs_core.observation import GestureCone, LookalikeMap, VisionObservation, fuse
 from legs_core.planning import PLANNERS, Planner, PlanningModel, PlanStats
 from legs_core.sim.episode import BELIEFS, make_belief, make_planner
 from legs_core.world import Pose, World
@@ -57,9 +58,7 @@ class LoopSettings:
     belief: str = "histogram"
     step_interval_s: float = 0.5  # at least this long between loop steps, so people can follow
     continuous: bool = False  # after FIND start a new episode by itself (kiosk demos, benchmarks)
-    pause_after_find_s: float = (
-        2.0  # in continuous mode, how long the result stays up before the next episode
-    )
+    pause_after_find_s: float = 2.0  # continuous mode: how long a result stays up before the next episode
     reveal_target: bool = False  # show the true target (simulation only) to everyone
     layer: str = "belief"  # which map the 3D view shows: the fused belief or one modality
     use_embeddings: bool = True  # ground language with the embedding model when it is installed
@@ -71,6 +70,7 @@ class Episode:
 
     recording: int
     pose: Pose
+    lookalikes: LookalikeMap  # where look-alikes of the target have been seen (the vision model's)
     step: int = 0
     status: str = "paused"  # running | paused | done
     action: str | None = None
@@ -119,7 +119,7 @@ class Session:
         self.belief: Belief = make_belief(self.settings.belief, world, config, self._rng)
         self.planner: Planner = make_planner(self.settings.solver, self.model)
         self.plan_stats = PlanStats()
-        self.episode = Episode(recording=0, pose=world.robot)
+        self.episode = Episode(recording=0, pose=world.robot, lookalikes=LookalikeMap(world, config.vision))
         self.step_seconds: deque[float] = deque(maxlen=500)  # work time of recent loop steps (no pacing)
         self.loop_steps = 0  # steps the loop has taken since the server started
 
@@ -205,7 +205,7 @@ class Session:
 
     async def configure(self, changes: dict[str, Any]) -> None:
         """Live changes: solver, belief, fusion weights, planner budget, loop settings, view."""
-        engine = {k: changes.pop(k) for k in ("fusion", "planner") if k in changes}
+        engine: dict[str, Any] = {k: changes.pop(k) for k in ("fusion", "planner") if k in changes}
         settings = replace(self.settings, **changes)
         _check_choice("solver", settings.solver, sorted(PLANNERS))
         _check_choice("belief", settings.belief, BELIEFS)
@@ -361,10 +361,11 @@ class Session:
         async with self._act_lock:
             if self.episode.status == "done":
                 raise SessionError("the episode has ended with FIND: reset to start a new one")
-            planner, snapshot = self.planner, copy.deepcopy(self.belief)
-            pose = pack_pose(self.world, self.episode.pose)
+            planner, pose = self.planner, pack_pose(self.world, self.episode.pose)
+            # the planner thinks on copies: input may change the live belief while it plans
+            belief, lookalikes = copy.deepcopy(self.belief), copy.deepcopy(self.episode.lookalikes)
             loop = asyncio.get_running_loop()
-            action = await loop.run_in_executor(self._plan_pool, planner.plan, snapshot, pose)
+            action = await loop.run_in_executor(self._plan_pool, planner.plan, belief, pose, lookalikes)
             self.plan_stats = planner.stats
             await self._act(action, planner)
 
@@ -384,7 +385,8 @@ class Session:
         current = planner is self.planner  # a live change may have replaced it while it planned
         if action.is_move:
             result = await asyncio.to_thread(robot.execute, action)
-            ep.pose = (result.pose or await asyncio.to_thread(robot.pose)).grid
+            after = result.pose if result.pose is not None else await asyncio.to_thread(robot.pose)
+            ep.pose = after.grid
             if not result.ok:
                 ep.error = f"{action.name} did not complete: {result.reason}"
                 self._halt()
@@ -414,9 +416,12 @@ class Session:
             }
             for d in look.detections
         ]
-        cells = {self.world.cell_index(*d["cell"]) for d in ep.detections if d["cell"] is not None}
+        sought = self._sought()
+        for d in ep.detections:
+            d["sought"] = d["cell"] is not None and (sought is None or d["object_id"] in sought)
+        cells = {self.world.cell_index(*d["cell"]) for d in ep.detections if d["sought"]}
         observation = VisionObservation(pose, frozenset(cells))
-        loglik = self.model.sensor.loglik(observation)
+        loglik = self.model.sensor.loglik(observation, ep.lookalikes)
         ep.look = look
         ep.evidence["vision"] = loglik + ep.evidence.get("vision", 0.0)
         self.belief.update(Action.LOOK, fuse(self.config.fusion, vision=loglik))
@@ -426,6 +431,15 @@ class Session:
             "observation",
             {"modality": "vision", "detected_cells": sorted(cells), "detections": ep.detections},
         )
+
+    def _sought(self) -> set[str] | None:
+        """The objects a LOOK is looking for: those the instruction describes at least as well as an
+        unseen object would (kappa >= the background kappa of Eq. 5); None (any) before one."""
+        grounding = self.episode.grounding
+        if grounding is None:
+            return None
+        floor = self.config.language.background_kappa
+        return {oid for oid, kappa in grounding.kappa.items() if kappa >= floor}
 
     def _find(self) -> None:
         ep, world = self.episode, self.world
@@ -478,7 +492,9 @@ class Session:
             self.config.to_dict(),
             self.robot_kind,
         )
-        self.episode = Episode(recording=recording, pose=pose)
+        self.episode = Episode(
+            recording=recording, pose=pose, lookalikes=LookalikeMap(self.world, self.config.vision)
+        )
         self.plan_stats = PlanStats()
         await self._rebuild()
         await self._publish()
