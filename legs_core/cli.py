@@ -52,8 +52,10 @@ def _serve(argv: list[str]) -> int:
     try:
         from server.cli import main_serve
     except ImportError as exc:
-        print(f"error: the dashboard is not installed here ({exc}); install with pip install -e '.[all]'",
-              file=sys.stderr)
+        print(
+            f"error: the dashboard is not installed here ({exc}); install with pip install -e '.[all]'",
+            file=sys.stderr,
+        )
         return 1
     return int(main_serve(argv))
 

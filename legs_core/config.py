@@ -30,7 +30,7 @@ class VisionConfig:
     sigma_r: float = 1.5
     p_max: float = 0.95  # detection probability at the fan's sweet spot
     false_positive: float = 0.01  # detection on an empty visible cell
-    object_density: float = 0.05  # prior chance that a non-target cell holds a look-alike object
+    expected_lookalikes: float = 1.0  # look-alikes of the target expected in a scene, before looking
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ VISION = VisionConfig(
     sigma_r=1.5,
     p_max=0.9,
     false_positive=0.02,
-    object_density=0.1,
+    expected_lookalikes=1.0,
 )
 
 
@@ -73,7 +73,7 @@ def test_vision_loglik_is_the_detection_likelihood_ratio() -> None:
     sensor = FanSensor(world, VISION)
     pose = pack_pose(world, Pose(0, 0, 0))
     loglik = sensor.loglik(VisionObservation(pose, frozenset({2}))).ravel()
-    rho, fp = VISION.object_density, VISION.false_positive
+    rho, fp = 1.0 / world.n_cells, VISION.false_positive
     for cell, r in zip((1, 2, 3, 4), (1, 2, 3, 4), strict=True):
         p = eq4(0, r)
         q = rho * p + (1 - rho) * fp

@@ -84,7 +84,7 @@ def test_greedy_finds_right_after_seeing_anything(config) -> None:
     greedy.update(Action.LOOK, VisionObservation(pose, frozenset({world.cell_index(3, 2)})), belief)
     assert greedy.plan(belief, pose) == Action.FIND
     greedy.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
-    assert greedy.plan(belief, pose) == Action.LOOK
+    assert greedy.plan(belief, pose) != Action.FIND  # nothing seen: keep searching
 
 
 def test_pouct_reuses_its_subtree_and_honours_a_time_budget(config) -> None:

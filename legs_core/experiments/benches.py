@@ -42,7 +42,12 @@ PAPER_TABLE4 = {
     "multimodal": (0.888, 76.8, 16.7),
 }
 PAPER_ENTROPY = {"vision": 30.1, "language": 34.2, "gesture": 40.6, "gesture+language": 60.8}
-ENTROPY_CONDITIONS = {"vision": None, "language": "language", "gesture": "gesture", "gesture+language": "multimodal"}
+ENTROPY_CONDITIONS = {
+    "vision": None,
+    "language": "language",
+    "gesture": "gesture",
+    "gesture+language": "multimodal",
+}
 
 
 @dataclass(frozen=True)
@@ -65,7 +70,9 @@ def similarity() -> Callable[[str, list[str]], np.ndarray]:
     return kappa  # type: ignore[return-value]
 
 
-def _environments(run: Run, specs: dict[str, EnvironmentSpec]) -> dict[str, Callable[[np.random.Generator], World]]:
+def _environments(
+    run: Run, specs: dict[str, EnvironmentSpec]
+) -> dict[str, Callable[[np.random.Generator], World]]:
     """Scene makers per environment name: the generators, or the user's one scene."""
     if run.scene is not None:
         scene = run.scene
@@ -81,15 +88,25 @@ def _max_steps(run: Run, name: str, default: int) -> int:
 def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
     """Table 3: every belief x solver pair, no human input."""
     makers = _environments(run, {SOLVER_ENVIRONMENT.name: SOLVER_ENVIRONMENT})
-    (env_name, make), = makers.items()
+    ((env_name, make),) = makers.items()
     specs = []
     for belief, solver in PAPER_TABLE3:
         for t in range(run.trials):
             group = {"environment": env_name, "belief": belief, "solver": solver}
             seed = trial_seed(run.seed, {"environment": env_name}, t)  # same scenes for every solver
             world = make(np.random.default_rng(seed))
-            specs.append(TrialSpec(group, t, seed, world.to_dict(), run.config.to_dict(), solver, belief,
-                                   max_steps=SOLVER_ENVIRONMENT.max_steps if run.scene is None else 400))
+            specs.append(
+                TrialSpec(
+                    group,
+                    t,
+                    seed,
+                    world.to_dict(),
+                    run.config.to_dict(),
+                    solver,
+                    belief,
+                    max_steps=SOLVER_ENVIRONMENT.max_steps if run.scene is None else 400,
+                )
+            )
     rows = execute(specs, run.workers, run.executor, run.address)
     body = []
     groups = report.group_rows(rows, ["belief", "solver"])
@@ -99,8 +116,10 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
     success = {k: report.estimate([r["success"] for r in v]).mean for k, v in groups.items()}
     best = max(success, key=success.__getitem__)
     checks = [
-        ("PO-UCT is the best solver with the histogram",
-         success[("histogram", "pouct")] >= max(v for k, v in success.items() if k[0] == "histogram")),
+        (
+            "PO-UCT is the best solver with the histogram",
+            success[("histogram", "pouct")] >= max(v for k, v in success.items() if k[0] == "histogram"),
+        ),
         ("PO-UCT (histogram) >= 0.96 success", success[("histogram", "pouct")] >= 0.96),
         ("PO-UCT (particles) >= 0.90 success", success[("particles", "pouct")] >= 0.90),
     ]
@@ -108,7 +127,16 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
         "Table 3: solvers without human input",
         f"Environment `{env_name}`, {run.trials} trials per configuration (the same scenes for every "
         f"solver), seed {run.seed}. Best: {best[1]} with {best[0]}.",
-        ["Belief", "Solver", "Success", "Steps", "Time [s]", "Paper success", "Paper steps", "Paper time [s]"],
+        [
+            "Belief",
+            "Solver",
+            "Success",
+            "Steps",
+            "Time [s]",
+            "Paper success",
+            "Paper steps",
+            "Paper time [s]",
+        ],
         body,
         checks,
         run,
@@ -128,33 +156,61 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 group = {"environment": env_name, "condition": condition}
                 rng = np.random.default_rng(trial_seed(run.seed, group, t))
                 instruction = instruct(world, condition, rng, run.config, kappa)
-                extra = {"utterance": instruction.utterance or "", "gesture_error_deg": _gesture_error(world, instruction)}
-                specs.append(TrialSpec(group, t, seed, world.to_dict(), run.config.to_dict(), "pouct", "histogram",
-                                       instruction, _max_steps(run, env_name, 400), trace=True, extra=extra))
+                extra = {
+                    "utterance": instruction.utterance or "",
+                    "gesture_error_deg": _gesture_error(world, instruction),
+                }
+                specs.append(
+                    TrialSpec(
+                        group,
+                        t,
+                        seed,
+                        world.to_dict(),
+                        run.config.to_dict(),
+                        "pouct",
+                        "histogram",
+                        instruction,
+                        _max_steps(run, env_name, 400),
+                        trace=True,
+                        extra=extra,
+                    )
+                )
     rows = execute(specs, run.workers, run.executor, run.address)
     by_condition = report.group_rows(rows, ["condition"])
     body = [[c, *_cells(by_condition[(c,)]), *(f"{v:g}" for v in PAPER_TABLE4[c])] for c in PAPER_TABLE4]
     success = {c: report.estimate([r["success"] for r in by_condition[(c,)]]).mean for c in CONDITIONS}
     errors = [r["gesture_error_deg"] for r in rows if r["gesture_error_deg"] is not None]
     checks = [
-        ("conflicted < wrong gesture, wrong language", success["conflicted"] < min(success["wrong_gesture"],
-                                                                                   success["wrong_language"])),
+        (
+            "conflicted < wrong gesture, wrong language",
+            success["conflicted"] < min(success["wrong_gesture"], success["wrong_language"]),
+        ),
         ("wrong inputs < none", max(success["wrong_gesture"], success["wrong_language"]) < success["none"]),
         ("none < gesture and language", success["none"] < min(success["gesture"], success["language"])),
-        ("gesture and language < multimodal", max(success["gesture"], success["language"]) < success["multimodal"]),
+        (
+            "gesture and language < multimodal",
+            max(success["gesture"], success["language"]) < success["multimodal"],
+        ),
         ("multimodal >= 0.95 over the environments", success["multimodal"] >= 0.95),
     ]
     per_env = _per_environment_table(rows)
-    text = _report_text(
-        "Table 4: instruction conditions (PO-UCT, histogram belief)",
-        f"{run.trials} trials per condition and environment, seed {run.seed}; the pointing cone's "
-        f"measured angular error {np.mean(errors):.1f} deg mean (paper: 14.4)." if errors else "",
-        ["Condition", "Success", "Steps", "Time [s]", "Paper success", "Paper steps", "Paper time [s]"],
-        body,
-        checks,
-        run,
-    ) + "\n\n## Success by environment\n\n" + per_env + "\n\n![success](success_by_environment.png)\n" \
+    text = (
+        _report_text(
+            "Table 4: instruction conditions (PO-UCT, histogram belief)",
+            f"{run.trials} trials per condition and environment, seed {run.seed}; the pointing cone's "
+            f"measured angular error {np.mean(errors):.1f} deg mean (paper: 14.4)."
+            if errors
+            else "",
+            ["Condition", "Success", "Steps", "Time [s]", "Paper success", "Paper steps", "Paper time [s]"],
+            body,
+            checks,
+            run,
+        )
+        + "\n\n## Success by environment\n\n"
+        + per_env
+        + "\n\n![success](success_by_environment.png)\n"
         "![belief](belief_traces.png)\n"
+    )
     _figure_success_by_environment(run.out, rows)
     _figure_belief_traces(run.out, rows)
     return text, rows
@@ -178,7 +234,9 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
             curve = [entropy(belief.probabilities())]
             for _ in range(10):
                 if condition is None:
-                    loglik = fuse(cfg.fusion, vision=sensor.loglik(sensor.sample(pose, lookalikes, rng), seen))
+                    loglik = fuse(
+                        cfg.fusion, vision=sensor.loglik(sensor.sample(pose, lookalikes, rng), seen)
+                    )
                 else:
                     (loglik,) = instruct(world, condition, rng, cfg, kappa).logliks(world, cfg)
                 belief.update(Action.LOOK, loglik)
@@ -186,20 +244,25 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
             reduction = 100 * (curve[0] - curve[-1]) / curve[0]
             rows.append({"modality": name, "trial": t, "reduction_pct": reduction, "entropy_curve": curve})
     groups = report.group_rows(rows, ["modality"])
-    body = [[m, str(report.estimate([r["reduction_pct"] for r in groups[(m,)]])), f"{PAPER_ENTROPY[m]:g}"]
-            for m in ENTROPY_CONDITIONS]
+    body = [
+        [m, str(report.estimate([r["reduction_pct"] for r in groups[(m,)]])), f"{PAPER_ENTROPY[m]:g}"]
+        for m in ENTROPY_CONDITIONS
+    ]
     means = {m: report.estimate([r["reduction_pct"] for r in groups[(m,)]]).mean for m in ENTROPY_CONDITIONS}
     checks = [("gesture+language reduces entropy most", means["gesture+language"] == max(means.values()))]
-    text = _report_text(
-        "Entropy ablation: entropy reduction [%] after 10 LOOKs, no moves",
-        f"Scene `{world.name}` ({len(world.objects)} objects, {len(lookalikes)} look-alikes of the target), "
-        f"{run.trials} trials per modality, seed {run.seed}. Each LOOK brings one fresh observation of "
-        "the modality: a detection sweep of the fan, a new utterance, or a new pointing gesture.",
-        ["Modality", "Entropy reduction [%]", "Paper [%]"],
-        body,
-        checks,
-        run,
-    ) + "\n\n![entropy](entropy_curves.png)\n"
+    text = (
+        _report_text(
+            "Entropy ablation: entropy reduction [%] after 10 LOOKs, no moves",
+            f"Scene `{world.name}` ({len(world.objects)} objects, {len(lookalikes)} look-alikes of the target), "
+            f"{run.trials} trials per modality, seed {run.seed}. Each LOOK brings one fresh observation of "
+            "the modality: a detection sweep of the fan, a new utterance, or a new pointing gesture.",
+            ["Modality", "Entropy reduction [%]", "Paper [%]"],
+            body,
+            checks,
+            run,
+        )
+        + "\n\n![entropy](entropy_curves.png)\n"
+    )
     _figure_entropy(run.out, rows)
     return text, rows
 
@@ -216,7 +279,9 @@ def _gesture_error(world: World, instruction: Any) -> float | None:
     if instruction.cone is None:
         return None
     obj = world.object(instruction.pointed_at)
-    point = np.array([(obj.cell[0] + 0.5) * world.cell_size, (obj.cell[1] + 0.5) * world.cell_size, obj.height])
+    point = np.array(
+        [(obj.cell[0] + 0.5) * world.cell_size, (obj.cell[1] + 0.5) * world.cell_size, obj.height]
+    )
     ray = point - instruction.cone.apex
     cos = float(ray @ instruction.cone.axis / np.linalg.norm(ray))
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
@@ -225,16 +290,29 @@ def _gesture_error(world: World, instruction: Any) -> float | None:
 def _per_environment_table(rows: list[dict[str, Any]]) -> str:
     envs = list(dict.fromkeys(r["environment"] for r in rows))
     groups = report.group_rows(rows, ["condition", "environment"])
-    body = [[c, *(f"{report.estimate([r['success'] for r in groups[(c, e)]]).mean:.2f}" for e in envs)]
-            for c in CONDITIONS]
+    body = [
+        [c, *(f"{report.estimate([r['success'] for r in groups[(c, e)]]).mean:.2f}" for e in envs)]
+        for c in CONDITIONS
+    ]
     return report.markdown_table(["Condition", *envs], body)
 
 
-def _report_text(title: str, intro: str, header: list[str], body: list[list[Any]],
-                 checks: list[tuple[str, bool]], run: Run) -> str:
-    lines = [f"# {title}", "", intro, "", "Mean ± 95% confidence half-width. Time is wall-clock planning and "
-             "simulation per trial on this machine (the paper's includes robot execution).", "",
-             report.markdown_table(header, body), "", "## The paper's claims, checked", ""]
+def _report_text(
+    title: str, intro: str, header: list[str], body: list[list[Any]], checks: list[tuple[str, bool]], run: Run
+) -> str:
+    lines = [
+        f"# {title}",
+        "",
+        intro,
+        "",
+        "Mean ± 95% confidence half-width. Time is wall-clock planning and "
+        "simulation per trial on this machine (the paper's includes robot execution).",
+        "",
+        report.markdown_table(header, body),
+        "",
+        "## The paper's claims, checked",
+        "",
+    ]
     lines += [f"- [{'x' if ok else ' '}] {claim}" for claim, ok in checks]
     lines += ["", "## Config", "", "```json", run.config.to_json(), "```"]
     return "\n".join(lines)
@@ -298,7 +376,9 @@ def _figure_entropy(out: Path, rows: list[dict[str, Any]]) -> None:
 def main(name: str, argv: list[str]) -> int:
     bench, default_trials, quick_trials = BENCHES[name]
     parser = argparse.ArgumentParser(prog=f"legs bench {name}", description=(bench.__doc__ or "").strip())
-    parser.add_argument("--trials", type=int, default=None, help=f"trials per configuration ({default_trials})")
+    parser.add_argument(
+        "--trials", type=int, default=None, help=f"trials per configuration ({default_trials})"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1, help="processes running trials at once")
     parser.add_argument("--quick", action="store_true", help=f"{quick_trials} trials and small budgets (CI)")

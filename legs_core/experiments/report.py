@@ -28,7 +28,11 @@ class Estimate:
     n: int
 
     def __str__(self) -> str:
-        return f"{self.mean:.3f} ± {self.half_width:.3f}" if self.mean < 10 else f"{self.mean:.1f} ± {self.half_width:.1f}"
+        return (
+            f"{self.mean:.3f} ± {self.half_width:.3f}"
+            if self.mean < 10
+            else f"{self.mean:.1f} ± {self.half_width:.1f}"
+        )
 
 
 def estimate(values: Sequence[float]) -> Estimate:
@@ -39,7 +43,9 @@ def estimate(values: Sequence[float]) -> Estimate:
     return Estimate(float(x.mean()), float(half), int(x.size))
 
 
-def group_rows(rows: Sequence[dict[str, Any]], keys: Sequence[str]) -> dict[tuple[str, ...], list[dict[str, Any]]]:
+def group_rows(
+    rows: Sequence[dict[str, Any]], keys: Sequence[str]
+) -> dict[tuple[str, ...], list[dict[str, Any]]]:
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault(tuple(str(row[k]) for k in keys), []).append(row)

@@ -87,7 +87,9 @@ def _draw(spec: EnvironmentSpec, rng: np.random.Generator) -> World:
     return World(spec.name, n, n, spec.cell_size, obstacles, tuple(objects), robot, "target")
 
 
-def _object(oid: str, xy: tuple[int, int], category: str, color: str, rng: np.random.Generator) -> SceneObject:
+def _object(
+    oid: str, xy: tuple[int, int], category: str, color: str, rng: np.random.Generator
+) -> SceneObject:
     _, height = PLACES[int(rng.integers(len(PLACES)))]
     return SceneObject(oid, xy, category, {"color": color}, height)
 

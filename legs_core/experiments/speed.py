@@ -22,7 +22,15 @@ import numpy as np
 from ..belief import HistogramBelief, uniform_prior
 from ..config import LegsConfig
 from ..domain import Action, pack_pose
-from ..observation import LookalikeMap, cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
+from ..observation import (
+    LookalikeMap,
+    cell_points,
+    fuse,
+    gesture_cone,
+    gesture_loglik,
+    kappa_map,
+    language_loglik,
+)
 from ..planning import POUCT, PlanningModel
 from ..sim.scenarios import random_scene
 

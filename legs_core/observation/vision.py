@@ -14,7 +14,7 @@ elsewhere; fp is the false-positive rate and occ(t) the probability that a look-
 Cells outside the fan: ratio 1. This is Eq. 4 turned into a normalisable observation model; its log
 is what fusion adds.
 
-occ starts at the prior density rho of look-alikes and is itself updated by Bayes after each LOOK
+occ starts at the prior density rho of look-alikes (`lookalike_density`) and is itself updated by Bayes after each LOOK
 (`LookalikeMap`). That matters: seeing the same object ten times proves ten times that an object is
 there, not that it is the target, so the evidence for t = A from repeated detections at A is
 bounded by 1 / rho instead of growing without limit; without it the belief collapses onto the
@@ -49,6 +49,7 @@ class FanSensor:
         self.world = world
         self.cfg = cfg
         self.start, self.cells, self.p = _fan_tables(world, cfg)
+        self.lookalike_density = lookalike_density(world, cfg)
 
     def fan(self, pose: int) -> tuple[np.ndarray, np.ndarray]:
         """Visible cells from a packed pose and their detection probabilities P_v."""
@@ -62,8 +63,8 @@ class FanSensor:
         without one, the prior density rho."""
         lo, hi = self.start[obs.pose], self.start[obs.pose + 1]
         cells, p = self.cells[lo:hi], self.p[lo:hi]
-        occ = self.cfg.object_density if lookalikes is None else lookalikes.occupancy[cells]
-        q = occ * p + (1.0 - occ) * self.cfg.false_positive
+        occ = self.lookalike_density if lookalikes is None else lookalikes.occupancy[cells]
+        q = self.elsewhere(p, occ)
         seen = np.isin(cells, np.fromiter(obs.detections, dtype=np.int64, count=len(obs.detections)))
         ratio_log = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
         if lookalikes is not None:  # Bayes for "a look-alike stands here", given the same detections
@@ -71,6 +72,20 @@ class FanSensor:
         out = np.zeros(self.world.n_cells)
         out[cells] = ratio_log
         return out.reshape(self.world.shape)
+
+    def elsewhere(self, p: np.ndarray, occ: np.ndarray | float) -> np.ndarray:
+        """q: the chance of a detection at a visible cell that is not the target's."""
+        return occ * p + (1.0 - occ) * self.cfg.false_positive
+
+    def known_lookalike_q(self, lookalikes: LookalikeMap | None, known: float = 0.5) -> np.ndarray:
+        """For every entry of the fan table, the chance of detecting a look-alike already seen there
+        (occupancy >= `known`), else 0: the planners' model of detections that are not the target.
+        Unseen look-alikes and false positives are left out of planning; modelling them at their
+        prior rates would make nearly every simulated LOOK report something."""
+        if lookalikes is None:
+            return np.zeros_like(self.p)
+        occ = lookalikes.occupancy[self.cells]
+        return np.where(occ >= known, occ, 0.0) * self.p
 
     def sample(self, pose: int, object_cells: np.ndarray, rng: np.random.Generator) -> VisionObservation:
         """Draw a LOOK's detections: each visible object with P_v, each empty visible cell with fp."""
@@ -85,7 +100,13 @@ class LookalikeMap:
     """occ(c): the probability that a look-alike of the target (not the target) stands at cell c."""
 
     def __init__(self, world: World, cfg: VisionConfig) -> None:
-        self.occupancy = np.full(world.n_cells, cfg.object_density)
+        self.occupancy = np.full(world.n_cells, lookalike_density(world, cfg))
+
+
+def lookalike_density(world: World, cfg: VisionConfig) -> float:
+    """rho: the prior chance that a free cell holds a look-alike, from how many a scene is expected
+    to have; scale-free, so a 5x5 room and a 50x50 hall expect the same number."""
+    return min(0.5, cfg.expected_lookalikes / max(1, int((~world.obstacles).sum())))
 
 
 def detection_probability(cfg: VisionConfig, theta_diff: np.ndarray, r: np.ndarray) -> np.ndarray:

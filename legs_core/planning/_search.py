@@ -53,14 +53,27 @@ def best_cell_in_view(probs, fan_start, fan_cells):  # type: ignore[no-untyped-d
 
 
 @njit(cache=True)
-def _step(pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards):  # type: ignore[no-untyped-def]
-    """One draw of G(s, a); rewards = (move, look, find_correct, find_wrong)."""
+def _step(
+    pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, fan_q, probs, find_cell, rewards
+):  # type: ignore[no-untyped-def]
+    """One draw of G(s, a); rewards = (move, look, find_correct, find_wrong).
+
+    LOOK detects the target with P_v and each other visible cell with `fan_q` (the chance that a
+    look-alike seen there before shows up again); the observation is the detected cell of most
+    root belief, or -1."""
     if action < LOOK:
         return next_pose[pose, action], det, -1, rewards[0], False
     if action == LOOK:
-        p = fan_probability(pose, target, fan_start, fan_cells, fan_p)
-        if p > 0.0 and np.random.random() < p:
-            return pose, target, target, rewards[1], False
+        obs = -1
+        best = -1.0
+        for k in range(fan_start[pose], fan_start[pose + 1]):
+            c = fan_cells[k]
+            chance = fan_p[k] if c == target else fan_q[k]
+            if probs[c] > best and np.random.random() < chance:
+                best = probs[c]
+                obs = c
+        if obs >= 0:
+            return pose, obs, obs, rewards[1], False
         return pose, det, -1, rewards[1], False
     named = find_cell[pose]
     if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
@@ -72,10 +85,12 @@ def _step(pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, fin
 
 @njit(cache=True)
 def _rollout_action(pose, target, det, width, explore, next_pose, fan_start, fan_cells, fan_p):  # type: ignore[no-untyped-def]
-    """The rollout policy: FIND once the detected cell is in view; otherwise, with probability
-    `explore` a uniform move or LOOK, else LOOK when the target is in the fan and head for it when
-    it is not (turn toward the larger offset, then forward; a blocked forward turns instead)."""
-    if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
+    """The rollout policy knows the simulated state, like any rollout: FIND once the target has
+    been detected and is in view; otherwise, with probability `explore` a uniform move or LOOK,
+    else LOOK when the target is in the fan and head for it when it is not (turn toward the larger
+    offset, then forward; a blocked forward turns instead). Detections of look-alikes never
+    trigger its FIND: that judgement is the tree's, which sees the ambiguity in its statistics."""
+    if det == target and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
         return FIND
     if np.random.random() < explore:
         return np.random.randint(LOOK + 1)
@@ -123,6 +138,8 @@ def _rollout(  # type: ignore[no-untyped-def]
     fan_start,
     fan_cells,
     fan_p,
+    fan_q,
+    probs,
     find_cell,
     rewards,
 ):
@@ -133,7 +150,18 @@ def _rollout(  # type: ignore[no-untyped-def]
     for _ in range(steps):
         action = _rollout_action(pose, target, det, width, explore, next_pose, fan_start, fan_cells, fan_p)
         pose, det, _obs, r, terminal = _step(
-            pose, target, action, det, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards
+            pose,
+            target,
+            action,
+            det,
+            next_pose,
+            fan_start,
+            fan_cells,
+            fan_p,
+            fan_q,
+            probs,
+            find_cell,
+            rewards,
         )
         total += discount * r
         discount *= gamma
@@ -237,6 +265,7 @@ def search(  # type: ignore[no-untyped-def]
     fan_start,
     fan_cells,
     fan_p,
+    fan_q,
     rewards,
     gamma,
     c,
@@ -282,7 +311,7 @@ def search(  # type: ignore[no-untyped-def]
             )
             a = _select(v, c, node_n, q_n, q_v, N_ACTIONS if allowed else FIND)
             pose2, det2, obs, r, terminal = _step(
-                pose, target, a, det, next_pose, fan_start, fan_cells, fan_p, find_cell, rewards
+                pose, target, a, det, next_pose, fan_start, fan_cells, fan_p, fan_q, probs, find_cell, rewards
             )
             path_v[depth] = v
             path_a[depth] = a
@@ -313,6 +342,8 @@ def search(  # type: ignore[no-untyped-def]
                     fan_start,
                     fan_cells,
                     fan_p,
+                    fan_q,
+                    probs,
                     find_cell,
                     rewards,
                 )
@@ -334,6 +365,8 @@ def search(  # type: ignore[no-untyped-def]
                     fan_start,
                     fan_cells,
                     fan_p,
+                    fan_q,
+                    probs,
                     find_cell,
                     rewards,
                 )

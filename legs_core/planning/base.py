@@ -1,6 +1,7 @@
 """The Planner interface and the planning model shared by every planner.
 
-A planner maps a belief and the robot's packed pose to an action. After the action is executed,
+A planner maps a belief (and, when there is one, the map of look-alikes seen so far) and the
+robot's packed pose to an action. After the action is executed,
 `update` hands it the observation that followed (a VisionObservation after LOOK, else None) so
 that tree planners reuse their subtree and reactive planners remember what they saw.
 """
@@ -15,7 +16,7 @@ import numpy as np
 from ..belief import Belief
 from ..config import LegsConfig
 from ..domain import Action, transition_table
-from ..observation import FanSensor, VisionObservation
+from ..observation import FanSensor, LookalikeMap, VisionObservation
 from ..world import World
 from . import _search
 
@@ -35,7 +36,7 @@ class PlanStats:
 class Planner(Protocol):
     stats: PlanStats
 
-    def plan(self, belief: Belief, pose: int) -> Action: ...
+    def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action: ...
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None: ...
 

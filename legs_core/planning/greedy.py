@@ -24,5 +24,6 @@ class Greedy(BeliefHeuristic):
         return self._saw_object
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
+        super().update(action, observation, belief)
         if action == Action.LOOK:
             self._saw_object = observation is not None and bool(observation.detections)

@@ -1,9 +1,11 @@
 """The belief heuristic (paper section 4.3): go toward the most likely cell, look, find when sure.
 
-Each step it takes the most likely cell that some reachable pose can see (ties broken by the
-fewest primitives to get it into view). If that cell is in view it FINDs when its belief reaches
-the threshold and LOOKs otherwise; if not, it takes the first primitive of a shortest path to a
-pose that sees it.
+Each step it takes the most likely cell it has not yet had a good look at (ties broken by the
+fewest primitives to get it into view; "a good look" means the cell was in the fan with
+P_v >= 0.5 during a LOOK). If the best cell in view reaches the find threshold it FINDs; if the goal
+is in view it LOOKs; otherwise it takes the first primitive of a shortest path to a pose that sees
+the goal. Once every cell has had its look, looking again cannot tell a look-alike from the target,
+so it goes to the most likely cell and FINDs it.
 """
 
 from __future__ import annotations
@@ -12,9 +14,11 @@ import numpy as np
 
 from ..belief import Belief
 from ..domain import Action
-from ..observation import VisionObservation
+from ..observation import LookalikeMap, VisionObservation
 from .base import PlanningModel, PlanStats
 from .navigation import first_moves, viewing_poses
+
+GOOD_LOOK = 0.5
 
 
 class BeliefHeuristic:
@@ -22,19 +26,22 @@ class BeliefHeuristic:
         self.model = model
         self.threshold = model.config.planner.heuristic_find_threshold if threshold is None else threshold
         self.stats = PlanStats()
-        self._viewers = viewing_poses(model.sensor.start, model.sensor.cells, model.world.n_cells)
+        sensor = model.sensor
+        self._viewers = viewing_poses(sensor.start, sensor.cells, sensor.p, model.world.n_cells, GOOD_LOOK)
+        self._looked = np.zeros(model.world.n_cells, dtype=bool)
 
-    def plan(self, belief: Belief, pose: int) -> Action:
+    def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action:
         probs = belief.probabilities().ravel()
         in_view = self.model.find_target(probs, pose)
         if in_view >= 0 and self.should_find(probs, in_view):
             return Action.FIND
         dist, first = first_moves(self.model.next_pose, pose)
-        goal, goal_pose = self._goal(probs, dist)
+        unlooked = np.where(self._looked, 0.0, probs)
+        goal, goal_pose = self._goal(unlooked if unlooked.max() > 0 else probs, dist)
         if goal < 0:
             return Action.FIND if in_view >= 0 else Action.TURN_LEFT
         if goal_pose == pose:
-            return Action.LOOK
+            return Action.FIND if self._looked[goal] else Action.LOOK
         return Action(int(first[goal_pose]))
 
     def should_find(self, probs: np.ndarray, cell: int) -> bool:
@@ -65,4 +72,7 @@ class BeliefHeuristic:
         return int(viewers[ok][np.argmin(reach[ok])])
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
-        """The heuristic keeps no state between steps."""
+        """Remember which cells have had a good look."""
+        if action == Action.LOOK and observation is not None:
+            cells, p = self.model.sensor.fan(observation.pose)
+            self._looked[cells[p >= min(GOOD_LOOK, p.max(initial=0.0))]] = True

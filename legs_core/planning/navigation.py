@@ -30,9 +30,17 @@ def first_moves(next_pose, start):  # type: ignore[no-untyped-def]
     return dist, first
 
 
-def viewing_poses(fan_start: np.ndarray, fan_cells: np.ndarray, n_cells: int) -> list[np.ndarray]:
-    """For every cell, the packed poses whose fan contains it."""
+def viewing_poses(
+    fan_start: np.ndarray, fan_cells: np.ndarray, fan_p: np.ndarray, n_cells: int, min_p: float
+) -> list[np.ndarray]:
+    """For every cell, the packed poses that see it with P_v >= min_p, or, where no pose does,
+    every pose whose fan contains it."""
     poses = np.repeat(np.arange(fan_start.size - 1), np.diff(fan_start))
     order = np.argsort(fan_cells, kind="stable")
     bounds = np.searchsorted(fan_cells[order], np.arange(n_cells + 1))
-    return [poses[order[bounds[c] : bounds[c + 1]]] for c in range(n_cells)]
+    out = []
+    for c in range(n_cells):
+        entries = order[bounds[c] : bounds[c + 1]]
+        good = entries[fan_p[entries] >= min_p]
+        out.append(poses[good if good.size else entries])
+    return out

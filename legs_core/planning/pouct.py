@@ -11,7 +11,7 @@ import numpy as np
 from ..belief import Belief
 from ..config import PlannerConfig
 from ..domain import Action
-from ..observation import VisionObservation
+from ..observation import LookalikeMap, VisionObservation
 from . import _search
 from .base import PlanningModel, PlanStats
 from .heuristic import BeliefHeuristic
@@ -54,7 +54,7 @@ class TreeSearchPlanner:
     def _root_pool(self, belief: Belief) -> np.ndarray:
         return np.empty(0, dtype=np.int64)
 
-    def plan(self, belief: Belief, pose: int) -> Action:
+    def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action:
         if self._root < 0 or self._meta[0] > 0.9 * self.cfg.max_nodes:
             self.reset()
             self._root = self._new_node()
@@ -62,21 +62,29 @@ class TreeSearchPlanner:
         cdf = np.cumsum(probs)
         pool = self._root_pool(belief)
         find_cell = self.model.best_cells_in_view(probs)
+        fan_q = self.model.sensor.known_lookalike_q(lookalikes)
         _search.seed(int(self._rng.integers(2**31)))
         start = time.perf_counter()
         sims, deepest = 0, 0
         budget = self.cfg.time_budget_s
         while True:
             n = _BATCH if budget > 0 else self.cfg.num_sims
-            deepest = max(deepest, self._run(n, pose, probs, cdf, pool, find_cell))
+            deepest = max(deepest, self._run(n, pose, probs, cdf, pool, find_cell, fan_q))
             sims += n
             if budget <= 0 or time.perf_counter() - start >= budget:
                 break
         self._record(sims, deepest, time.perf_counter() - start)
-        return self._best_action(belief, pose)
+        return self._best_action(belief, pose, lookalikes)
 
     def _run(
-        self, n: int, pose: int, probs: np.ndarray, cdf: np.ndarray, pool: np.ndarray, find_cell: np.ndarray
+        self,
+        n: int,
+        pose: int,
+        probs: np.ndarray,
+        cdf: np.ndarray,
+        pool: np.ndarray,
+        find_cell: np.ndarray,
+        fan_q: np.ndarray,
     ) -> int:
         m, cfg = self.model, self.cfg
         return int(
@@ -93,6 +101,7 @@ class TreeSearchPlanner:
                 m.sensor.start,
                 m.sensor.cells,
                 m.sensor.p,
+                fan_q,
                 m.rewards,
                 m.config.reward.gamma,
                 cfg.exploration,
@@ -119,7 +128,7 @@ class TreeSearchPlanner:
             _search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n)
         )
 
-    def _best_action(self, belief: Belief, pose: int) -> Action:
+    def _best_action(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None) -> Action:
         """The action of highest value; the belief heuristic's choice when it is within the tie
         margin. Under a flat belief every direction looks alike to the search, and following its
         noise step after step is a random walk; the heuristic commits to a goal instead."""
@@ -128,7 +137,7 @@ class TreeSearchPlanner:
         best = Action(int(np.argmax(values)))
         if self._guide is None:
             return best
-        guided = self._guide.plan(belief, pose)
+        guided = self._guide.plan(belief, pose, lookalikes)
         return guided if values[guided] >= values[best] - self.cfg.tie_margin else best
 
     def _record(self, sims: int, deepest: int, seconds: float) -> None:
@@ -144,6 +153,8 @@ class TreeSearchPlanner:
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
         """Move the root to the child of (action, observation), or drop the tree if there is none."""
+        if self._guide is not None:
+            self._guide.update(action, observation, belief)
         if self._root < 0 or action == Action.FIND:
             self._root = -1
             return

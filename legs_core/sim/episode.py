@@ -83,7 +83,7 @@ def run_episode(
     reward, discount, named = 0.0, 1.0, -1
     start = time.perf_counter()
     for _ in range(max_steps):
-        action = planner.plan(belief, pose)
+        action = planner.plan(belief, pose, lookalikes)
         observation: VisionObservation | None = None
         if action.is_move:
             pose = int(model.next_pose[pose, action])

@@ -22,7 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import LegsConfig
-from ..observation import GestureCone, cell_points, fuse, gesture_cone, gesture_loglik, kappa_map, language_loglik
+from ..observation import (
+    GestureCone,
+    cell_points,
+    fuse,
+    gesture_cone,
+    gesture_loglik,
+    kappa_map,
+    language_loglik,
+)
 from ..observation.gesture import sample_pointing_vectors
 from ..world import SceneObject, World
 
@@ -39,9 +47,23 @@ SYNONYMS = {
 }
 # words speech recognition commonly confuses with them (near-homophones)
 CONFUSIONS = {
-    "cup": "cap", "mug": "muck", "red": "read", "blue": "blew", "bowl": "ball", "box": "books",
-    "can": "con", "book": "brook", "green": "grain", "white": "wide", "table": "cable", "floor": "flow",
-    "shelf": "self", "chair": "share", "counter": "counted", "plant": "plan", "phone": "fun",
+    "cup": "cap",
+    "mug": "muck",
+    "red": "read",
+    "blue": "blew",
+    "bowl": "ball",
+    "box": "books",
+    "can": "con",
+    "book": "brook",
+    "green": "grain",
+    "white": "wide",
+    "table": "cable",
+    "floor": "flow",
+    "shelf": "self",
+    "chair": "share",
+    "counter": "counted",
+    "plant": "plan",
+    "phone": "fun",
 }
 Similarity = Callable[[str, Sequence[str]], np.ndarray]
 
@@ -62,7 +84,9 @@ class Instruction:
         gesture = None if self.cone is None else gesture_loglik(self.cone, cell_points(world), world.shape)
         language = None
         if self.kappa_by_cell is not None:
-            language = language_loglik(kappa_map(world.shape, self.kappa_by_cell, config.language), config.language)
+            language = language_loglik(
+                kappa_map(world.shape, self.kappa_by_cell, config.language), config.language
+            )
         if gesture is None and language is None:
             return []
         return [fuse(config.fusion, gesture=gesture, language=language)]
@@ -87,8 +111,12 @@ def instruct(
     picks = list(rng.permutation(len(others))) if others else []
     wrong_a = others[picks[0]] if others else target
     wrong_b = others[picks[1]] if len(others) > 1 else wrong_a
-    point = {"gesture": target, "multimodal": target, "wrong_gesture": wrong_a, "conflicted": wrong_a}.get(condition)
-    say = {"language": target, "multimodal": target, "wrong_language": wrong_a, "conflicted": wrong_b}.get(condition)
+    point = {"gesture": target, "multimodal": target, "wrong_gesture": wrong_a, "conflicted": wrong_a}.get(
+        condition
+    )
+    say = {"language": target, "multimodal": target, "wrong_language": wrong_a, "conflicted": wrong_b}.get(
+        condition
+    )
     cone = None if point is None else pointing_cone(world, point, rng, config)
     utterance = None if say is None else utter(say, rng, config)
     kappa = None
@@ -105,7 +133,9 @@ def instruct(
     )
 
 
-def pointing_cone(world: World, obj: SceneObject, rng: np.random.Generator, config: LegsConfig) -> GestureCone:
+def pointing_cone(
+    world: World, obj: SceneObject, rng: np.random.Generator, config: LegsConfig
+) -> GestureCone:
     """The cone of a person standing a few cells away and pointing at `obj` (Eq. 6)."""
     h = config.human
     cs = world.cell_size
@@ -151,7 +181,9 @@ def _standing_cell(
     ]
     if not candidates:  # a tiny room: anywhere free but on an object
         candidates = [
-            (x, y) for y in range(world.height) for x in range(world.width)
+            (x, y)
+            for y in range(world.height)
+            for x in range(world.width)
             if world.is_free(x, y) and (x, y) not in occupied
         ]
     return candidates[int(rng.integers(len(candidates)))]
