@@ -253,7 +253,8 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
     text = (
         _report_text(
             "Entropy ablation: entropy reduction [%] after 10 LOOKs, no moves",
-            f"Scene `{world.name}` ({len(world.objects)} objects, {len(lookalikes)} look-alikes of the target), "
+            f"Scene `{world.name}` ({len(world.objects)} objects, {len(lookalikes)} look-alikes of the "
+            "target), "
             f"{run.trials} trials per modality, seed {run.seed}. Each LOOK brings one fresh observation of "
             "the modality: a detection sweep of the fan, a new utterance, or a new pointing gesture.",
             ["Modality", "Entropy reduction [%]", "Paper [%]"],

@@ -14,11 +14,11 @@ elsewhere; fp is the false-positive rate and occ(t) the probability that a look-
 Cells outside the fan: ratio 1. This is Eq. 4 turned into a normalisable observation model; its log
 is what fusion adds.
 
-occ starts at the prior density rho of look-alikes (`lookalike_density`) and is itself updated by Bayes after each LOOK
-(`LookalikeMap`). That matters: seeing the same object ten times proves ten times that an object is
-there, not that it is the target, so the evidence for t = A from repeated detections at A is
-bounded by 1 / rho instead of growing without limit; without it the belief collapses onto the
-first look-alike the robot sees.
+occ starts at the prior density rho of look-alikes (`lookalike_density`) and is itself updated by
+Bayes after each LOOK (`LookalikeMap`). That matters: seeing the same object ten times proves ten
+times that an object is there, not that it is the target, so the evidence for t = A from repeated
+detections at A is bounded by 1 / rho instead of growing without limit; without it the belief
+collapses onto the first look-alike the robot sees.
 """
 
 from __future__ import annotations
