@@ -174,7 +174,7 @@ class Session:
         """One plan-act step while the loop is paused."""
         if self.episode.status == "running":
             raise SessionError("the loop is running: pause it to step")
-        await self._plan_and_act()
+        await self._plan_and_act(from_loop=False)
 
     async def reset(self, world: World | None = None) -> None:
         """A new episode (and a new recording): fresh belief, planner and, for a sim, robot."""
@@ -337,7 +337,7 @@ class Session:
             await self._running.wait()
             started = time.perf_counter()
             try:
-                await self._plan_and_act()
+                await self._plan_and_act(from_loop=True)
             except Exception as exc:  # keep the loop alive; show the operator what happened
                 _LOG.exception("session step failed")
                 self._halt()
@@ -357,7 +357,7 @@ class Session:
                 await self._new_episode(self.world, new_robot=self.robot_kind == "sim")
             self.episode.status = "running"
 
-    async def _plan_and_act(self) -> None:
+    async def _plan_and_act(self, from_loop: bool) -> None:
         async with self._act_lock:
             if self.episode.status == "done":
                 raise SessionError("the episode has ended with FIND: reset to start a new one")
@@ -367,6 +367,8 @@ class Session:
             loop = asyncio.get_running_loop()
             action = await loop.run_in_executor(self._plan_pool, planner.plan, belief, pose, lookalikes)
             self.plan_stats = planner.stats
+            if from_loop and not self._running.is_set():
+                return  # paused or STOPped while it planned: the plan is dropped, nothing moves
             await self._act(action, planner)
 
     async def _act(self, action: Action, planner: Planner) -> None:

@@ -412,3 +412,16 @@ def test_a_photo_of_a_person_pointing_becomes_a_gesture_cone(client):
     assert cone["axis"][2] < 0  # pointing down, at the floor in front of the robot's camera
     after = frame(client)
     assert after["cone"] == cone and "gesture" in after["layers"] and after["entropy"] < before
+
+
+def test_stop_answers_at_once_while_the_planner_thinks_and_its_plan_is_dropped(client):
+    budget = {"planner": {"time_budget_s": 2.0}}
+    assert client.patch("/api/session/settings", json=budget, headers=AUTH).status_code == 200
+    client.post("/api/session/control", json={"action": "start"}, headers=AUTH)
+    time.sleep(0.4)  # the planner is inside its 2 s budget now
+    started = time.perf_counter()
+    response = client.post("/api/robot/stop", headers=AUTH)
+    assert response.status_code == 200 and time.perf_counter() - started < 0.5
+    time.sleep(2.5)  # the plan in flight finishes and is dropped
+    f = frame(client)
+    assert f["step"] == 0 and f["status"] == "paused" and f["pose"] == [0, 0, 0]
