@@ -14,6 +14,7 @@ $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet $(TORCH)
+	$(PIP) install --quiet --no-deps mediapipe==1.2.3 rapidocr-onnxruntime==1.4.4
 	$(PIP) install --quiet -e '.[all,dev]'
 	touch $@
 
