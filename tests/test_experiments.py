@@ -1,0 +1,148 @@
+"""The simulation and experiments of issue 3: conditions behave as they must by construction,
+seeds reproduce, the gymnasium environment is a proper one, the benches write their reports."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from legs_core.belief import HistogramBelief, uniform_prior
+from legs_core.config import LegsConfig
+from legs_core.domain import Action
+from legs_core.experiments import benches
+from legs_core.experiments.runner import TrialSpec, execute, trial_seed
+from legs_core.experiments.scenarios import ENVIRONMENTS, entropy_scene, generate
+from legs_core.perception.embeddings import similarity
+from legs_core.sim import gym_env
+from legs_core.sim.human import CONDITIONS, instruct
+
+QUICK = LegsConfig().replace(planner={"num_sims": 300})
+
+
+def specs_for(environment: str, condition: str, trials: int, seed: int = 0) -> list[TrialSpec]:
+    out = []
+    for t in range(trials):
+        world = generate(
+            ENVIRONMENTS[environment], np.random.default_rng(trial_seed(seed, {"e": environment}, t))
+        )
+        group = {"environment": environment, "condition": condition}
+        rng = np.random.default_rng(trial_seed(seed, group, t))
+        instruction = instruct(world, condition, rng, QUICK, similarity)
+        out.append(
+            TrialSpec(
+                group,
+                t,
+                trial_seed(seed, group, t),
+                world.to_dict(),
+                QUICK.to_dict(),
+                "pouct",
+                "histogram",
+                instruction,
+                ENVIRONMENTS[environment].max_steps,
+            )
+        )
+    return out
+
+
+def test_scenes_follow_their_specs() -> None:
+    for name, spec in ENVIRONMENTS.items():
+        world = generate(spec, np.random.default_rng(3))
+        assert world.shape == (spec.size, spec.size)
+        target = world.object("target")
+        assert len(world.lookalikes("target")) == 1 + spec.lookalikes, name
+        for obj in world.lookalikes("target"):
+            if spec.lookalike_radius is not None:
+                assert (
+                    max(abs(obj.cell[0] - target.cell[0]), abs(obj.cell[1] - target.cell[1]))
+                    <= spec.lookalike_radius
+                )
+        assert len(world.objects) == 1 + spec.lookalikes + spec.others
+    scene = entropy_scene()
+    assert len(scene.objects) == 5 and len(scene.lookalikes("target")) == 3
+
+
+def test_each_condition_points_and_speaks_as_defined() -> None:
+    world = generate(ENVIRONMENTS["medium"], np.random.default_rng(5))
+    for condition in CONDITIONS:
+        ins = instruct(world, condition, np.random.default_rng(1), QUICK, similarity)
+        points = condition in ("gesture", "multimodal", "wrong_gesture", "conflicted")
+        speaks = condition in ("language", "multimodal", "wrong_language", "conflicted")
+        assert (ins.cone is not None) == points and (ins.utterance is not None) == speaks
+        if condition in ("gesture", "multimodal"):
+            assert ins.pointed_at == "target"
+        if condition in ("language", "multimodal"):
+            assert ins.described == "target"
+        if condition.startswith("wrong") or condition == "conflicted":
+            assert "target" not in (ins.pointed_at, ins.described)
+        if condition == "conflicted":
+            assert ins.pointed_at != ins.described
+
+
+def test_a_wrong_gesture_lowers_the_target_belief() -> None:
+    for seed in range(5):
+        world = generate(ENVIRONMENTS["large"], np.random.default_rng(seed))
+        prior = uniform_prior(~world.obstacles)
+        belief = HistogramBelief(prior)
+        ins = instruct(world, "wrong_gesture", np.random.default_rng(seed), QUICK, similarity)
+        for loglik in ins.logliks(world, QUICK):
+            belief.update(Action.LOOK, loglik)
+        target = world.target_cell
+        assert belief.probabilities().flat[target] < prior.flat[target]
+        pointed = world.cell_index(*world.object(ins.pointed_at).cell)
+        assert belief.probabilities().flat[pointed] > prior.flat[pointed]
+
+
+def test_multimodal_beats_no_input_on_ambiguous_scenes() -> None:
+    rows = {c: execute(specs_for("small-ambiguous", c, 12)) for c in ("none", "multimodal")}
+    success = {c: np.mean([r["success"] for r in rs]) for c, rs in rows.items()}
+    assert success["multimodal"] > success["none"]
+
+
+def test_the_same_seed_gives_the_same_rows_on_any_executor() -> None:
+    specs = specs_for("small", "language", 3, seed=7)
+    one = execute(specs, workers=1)
+    two = execute(specs, workers=2)
+    again = execute(specs_for("small", "language", 3, seed=7), workers=1)
+    strip = [{k: v for k, v in r.items() if k != "seconds"} for r in one]
+    assert strip == [{k: v for k, v in r.items() if k != "seconds"} for r in two]
+    assert strip == [{k: v for k, v in r.items() if k != "seconds"} for r in again]
+
+
+def test_gymnasium_environment_passes_the_checker() -> None:
+    env = gym.make(gym_env.ENV_ID, environment="small", condition="multimodal")
+    check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs) and info["utterance"]
+    obs, reward, terminated, truncated, _ = env.step(int(Action.LOOK))
+    assert reward == QUICK.reward.look and not terminated and not truncated
+    assert obs["belief"].sum() == pytest.approx(1.0, abs=1e-4)
+    _, reward, terminated, _, info = env.step(int(Action.FIND))
+    assert terminated and reward in (QUICK.reward.find_correct, QUICK.reward.find_wrong)
+    with pytest.raises(ValueError, match="unknown environment"):
+        gym_env.ObjectSearchEnv(environment="moon")
+
+
+def test_entropy_bench_writes_its_report(tmp_path) -> None:
+    assert benches.main("entropy", ["--quick", "--trials", "2", "--out", str(tmp_path)]) == 0
+    (out,) = tmp_path.iterdir()
+    report = (out / "report.md").read_text()
+    assert "| gesture+language |" in report and "60.8" in report
+    rows = json.loads((out / "trials.json").read_text())
+    assert {r["modality"] for r in rows} == set(benches.ENTROPY_CONDITIONS)
+    assert (out / "trials.csv").read_text().startswith("modality,trial,reduction_pct")
+    assert (out / "entropy_curves.png").stat().st_size > 10_000
+    assert json.loads((out / "config.json").read_text())["planner"]["num_sims"] == 300
+
+
+@pytest.mark.slow
+def test_modality_and_solver_benches_quick(tmp_path) -> None:
+    assert benches.main("solvers", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
+    assert benches.main("modality", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
+    reports = {p.name.split("-")[0]: p for p in tmp_path.iterdir()}
+    assert "| histogram | pouct |" in (reports["solvers"] / "report.md").read_text()
+    modality = (reports["modality"] / "report.md").read_text()
+    assert "| multimodal |" in modality and "## Success by environment" in modality
+    assert (reports["modality"] / "success_by_environment.png").exists()
+    assert (reports["modality"] / "belief_traces.png").exists()
