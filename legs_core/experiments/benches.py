@@ -16,7 +16,7 @@ from ..belief import HistogramBelief, entropy, uniform_prior
 from ..config import LegsConfig
 from ..domain import Action, pack_pose
 from ..observation import FanSensor, LookalikeMap, fuse
-from ..sim.human import CONDITIONS, instruct
+from ..sim.human import CONDITIONS, Similarity, instruct
 from ..world import World, load_scene
 from . import report
 from .runner import EXECUTORS, TrialSpec, execute, trial_seed
@@ -64,10 +64,10 @@ class Run:
     scene: World | None
 
 
-def similarity() -> Callable[[str, list[str]], np.ndarray]:
+def similarity() -> Similarity:
     from ..perception.embeddings import similarity as kappa
 
-    return kappa  # type: ignore[return-value]
+    return kappa
 
 
 def _environments(
@@ -77,7 +77,10 @@ def _environments(
     if run.scene is not None:
         scene = run.scene
         return {scene.name: lambda rng: scene}
-    return {name: (lambda rng, s=spec: generate(s, rng, run.config.vision)) for name, spec in specs.items()}
+    def maker(spec: EnvironmentSpec) -> Callable[[np.random.Generator], World]:
+        return lambda rng: generate(spec, rng, run.config.vision)
+
+    return {name: maker(spec) for name, spec in specs.items()}
 
 
 def _max_steps(run: Run, name: str, default: int) -> int:

@@ -29,8 +29,8 @@ from .human import CONDITIONS, instruct
 ENV_ID = "LEGS/ObjectSearch-v0"
 
 
-class ObjectSearchEnv(gym.Env[dict[str, np.ndarray], int]):
-    metadata = {"render_modes": []}
+class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
+    metadata = {"render_modes": []}  # noqa: RUF012 (gymnasium declares it this way)
 
     def __init__(
         self,
@@ -114,4 +114,4 @@ class ObjectSearchEnv(gym.Env[dict[str, np.ndarray], int]):
 
 
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point=ObjectSearchEnv)
+    gym.register(id=ENV_ID, entry_point=ObjectSearchEnv)  # type: ignore[arg-type]
