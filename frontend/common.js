@@ -134,7 +134,7 @@ class MapView {
     const [ax, ay] = cone.axis;
     const n = Math.hypot(ax, ay) || 1;
     const end = [cone.apex[0] + ax / n * span, cone.apex[1] + ay / n * span];
-    const half = 2 * cone.sigma_deg * Math.PI / 180;
+    const half = cone.sigma_deg * Math.PI / 180; // one sigma_g, as in the 3D view
     const { ctx } = this;
     const [x0, y0] = this.px(cone.apex[0], cone.apex[1]);
     const dir = Math.atan2(-(end[1] - cone.apex[1]), end[0] - cone.apex[0]);

@@ -9,6 +9,7 @@ scene never holds up the session loop.
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 from typing import Any
@@ -32,19 +33,25 @@ def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
-def fan_mesh(fov_deg: float, radius: float, segments: int = 24) -> tuple[np.ndarray, np.ndarray]:
-    """A flat circular sector in the robot frame (x forward), apex at the origin."""
+def fan_outline(fov_deg: float, radius: float, segments: int = 24) -> np.ndarray:
+    """(N, 2, 3) line segments of the camera fan in the robot frame (x forward): two edges and the arc.
+
+    Lines, not a filled sector: a translucent surface would hide the heatmap cells under it."""
     angles = np.radians(np.linspace(-fov_deg / 2, fov_deg / 2, segments + 1))
     rim = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros_like(angles)], axis=1)
-    vertices = np.vstack([[0.0, 0.0, 0.0], rim])
-    faces = np.array([[0, i, i + 1] for i in range(1, segments + 1)])
-    return vertices, faces
+    origin = np.zeros(3)
+    return np.array([[origin, rim[0]], [origin, rim[-1]], *itertools.pairwise(rim)])
 
 
-def cone_mesh(
-    apex: np.ndarray, axis: np.ndarray, half_angle: float, length: float, segments: int = 32
-) -> tuple[np.ndarray, np.ndarray]:
-    """An open cone from `apex` along unit `axis`, `length` long, opening `half_angle` radians."""
+def cone_wire(
+    apex: np.ndarray,
+    axis: np.ndarray,
+    half_angle: float,
+    length: float,
+    generators: int = 12,
+    segments: int = 36,
+) -> np.ndarray:
+    """(N, 2, 3) line segments of a cone from `apex` along unit `axis`: its axis, generators and rim."""
     helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     e1 = np.cross(axis, helper)
     e1 /= np.linalg.norm(e1)
@@ -52,9 +59,9 @@ def cone_mesh(
     phi = np.linspace(0, 2 * np.pi, segments, endpoint=False)
     radius = length * math.tan(half_angle)
     ring = apex + length * axis + radius * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
-    vertices = np.vstack([apex, ring])
-    faces = np.array([[0, 1 + i, 1 + (i + 1) % segments] for i in range(segments)])
-    return vertices, faces
+    rim = [[ring[k], ring[(k + 1) % segments]] for k in range(segments)]
+    spokes = [[apex, ring[k]] for k in range(0, segments, segments // generators)]
+    return np.array([[apex, apex + length * axis], *spokes, *rim])
 
 
 def layer_image(frame: dict[str, Any], world: World) -> np.ndarray:
@@ -80,13 +87,20 @@ class SceneView:
         self._world: World | None = None
         self._look_id: int | None = None
         self._cone: tuple[float, ...] | None = None
+        self._eye: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
         self._build_gui()
+        server.on_client_connect(self._aim)
         threading.Thread(target=self._draw_forever, name="legs-scene-view", daemon=True).start()
 
     def attach(self, session: Session) -> None:
         """Follow `session`: every frame it publishes is drawn (the newest one, when busy)."""
         self._session = session
         session.add_listener(self.offer)
+
+    def _aim(self, client: viser.ClientHandle) -> None:
+        """Point a viewer's camera at the whole map, from the robot's start side."""
+        if self._eye is not None:
+            client.camera.position, client.camera.look_at = self._eye
 
     def offer(self, frame: Frame) -> None:
         self._latest = frame
@@ -95,8 +109,9 @@ class SceneView:
     # --- GUI ----------------------------------------------------------------------------------
     def _build_gui(self) -> None:
         gui = self.server.gui
+        # no share button: it would let any viewer publish the view through viser's share server
         gui.configure_theme(
-            control_width="medium", dark_mode=False, show_logo=False, brand_color=(40, 90, 200)
+            control_width="medium", show_logo=False, show_share_button=False, brand_color=(40, 90, 200)
         )
         gui.main_panel.dock_right()
         self._status = gui.add_markdown("**LEGS** — waiting for the session")
@@ -225,26 +240,22 @@ class SceneView:
             scene.add_cylinder(
                 f"/robot/leg{i}", radius=0.025, height=0.3, color=(60, 60, 60), position=(dx, dy, 0.15)
             )
-        vertices, faces = fan_mesh(session.config.vision.fov_deg, session.config.vision.max_range)
-        scene.add_mesh_simple(
+        vision = session.config.vision
+        scene.add_line_segments(
             "/robot/fan",
-            vertices,
-            faces,
-            color=(80, 200, 255),
-            opacity=0.25,
-            side="double",
+            fan_outline(vision.fov_deg, vision.max_range),
+            colors=(60, 190, 255),
+            thickness=2.5,
+            thickness_units="screen",
             position=(0, 0, 0.03),
-            cast_shadow=False,
-            receive_shadow=False,
         )
         self._target_ring = scene.add_cylinder(
             "/target", radius=0.22, height=0.02, color=TARGET_GOLD, visible=False
         )
-        self.server.initial_camera.position = (size[0] * 0.5, -size[1] * 0.3, max(size) * 0.85)
-        self.server.initial_camera.look_at = (size[0] / 2, size[1] / 2, 0.0)
+        self._eye = ((size[0] * 0.5, -size[1] * 0.3, max(size) * 0.85), (size[0] / 2, size[1] / 2, 0.0))
+        self.server.initial_camera.position, self.server.initial_camera.look_at = self._eye
         for client in self.server.get_clients().values():
-            client.camera.position = self.server.initial_camera.position
-            client.camera.look_at = self.server.initial_camera.look_at
+            self._aim(client)
         self._world, self._cone = world, None
 
     def _draw_robot(self, world: World, data: dict[str, Any]) -> None:
@@ -272,17 +283,12 @@ class SceneView:
                 scene.remove_by_name(name)
             return
         apex, axis = np.array(cone["apex"]), np.array(cone["axis"])
-        length = _cone_length(apex, axis, math.hypot(world.width, world.height) * world.cell_size)
-        vertices, faces = cone_mesh(apex, axis, 2 * math.radians(cone["sigma_deg"]), length)
-        scene.add_mesh_simple(
-            "/gesture/cone",
-            vertices,
-            faces,
-            color=(255, 120, 40),
-            opacity=0.18,
-            side="double",
-            cast_shadow=False,
-            receive_shadow=False,
+        length = _cone_length(apex, axis, (world.width * world.cell_size, world.height * world.cell_size))
+        wire = cone_wire(apex, axis, math.radians(cone["sigma_deg"]), length)  # opening: one sigma_g
+        colours = np.tile(np.array([255, 120, 40], dtype=np.uint8), (len(wire), 2, 1))
+        colours[0] = (230, 40, 20)  # the axis, darker
+        scene.add_line_segments(
+            "/gesture/cone", wire, colors=colours, thickness=2.0, thickness_units="screen"
         )
         flat = np.array([axis[0], axis[1], 0.0])
         flat = flat / (np.linalg.norm(flat) or 1.0)
@@ -331,11 +337,16 @@ class SceneView:
         self._camera.image = draw_marks(image, [d.bbox for d in look.detections])
 
 
-def _cone_length(apex: np.ndarray, axis: np.ndarray, longest: float) -> float:
-    """How far to draw the cone: to where its axis meets the floor, at most `longest` metres."""
+def _cone_length(apex: np.ndarray, axis: np.ndarray, size: tuple[float, float]) -> float:
+    """How far to draw the cone: until its axis meets the floor or leaves the map."""
+    ends = []
     if axis[2] < -1e-6:
-        return float(min(longest, apex[2] / -axis[2]))
-    return longest
+        ends.append(apex[2] / -axis[2])
+    for k in (0, 1):
+        if abs(axis[k]) > 1e-6:
+            ends.append(((size[k] if axis[k] > 0 else 0.0) - apex[k]) / axis[k])
+    positive = [t for t in ends if t > 0]
+    return float(min(positive)) if positive else 1.0
 
 
 def _status_markdown(data: dict[str, Any]) -> str:
