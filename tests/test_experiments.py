@@ -146,3 +146,14 @@ def test_modality_and_solver_benches_quick(tmp_path) -> None:
     assert "| multimodal |" in modality and "## Success by environment" in modality
     assert (reports["modality"] / "success_by_environment.png").exists()
     assert (reports["modality"] / "belief_traces.png").exists()
+
+
+@pytest.mark.slow
+def test_ray_executor_matches_the_local_one() -> None:
+    pytest.importorskip("ray", reason="the ray executor needs the cluster extra")
+    specs = specs_for("small", "gesture", 3, seed=11)
+    local = execute(specs, workers=1)
+    remote = execute(specs, executor="ray")
+    assert [{k: v for k, v in r.items() if k != "seconds"} for r in remote] == [
+        {k: v for k, v in r.items() if k != "seconds"} for r in local
+    ]

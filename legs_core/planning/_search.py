@@ -85,12 +85,12 @@ def _step(
 
 @njit(cache=True)
 def _rollout_action(pose, target, det, width, explore, next_pose, fan_start, fan_cells, fan_p):  # type: ignore[no-untyped-def]
-    """The rollout policy knows the simulated state, like any rollout: FIND once the target has
-    been detected and is in view; otherwise, with probability `explore` a uniform move or LOOK,
-    else LOOK when the target is in the fan and head for it when it is not (turn toward the larger
-    offset, then forward; a blocked forward turns instead). Detections of look-alikes never
-    trigger its FIND: that judgement is the tree's, which sees the ambiguity in its statistics."""
-    if det == target and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
+    """The rollout policy: FIND once something was detected and is still in view (a known
+    look-alike as readily as the target, so rollouts pay for ambiguity); otherwise, with
+    probability `explore` a uniform move or LOOK, else LOOK when the simulated target is in the fan
+    and head for it when it is not (turn toward the larger offset, then forward; a blocked forward
+    turns instead)."""
+    if det >= 0 and fan_probability(pose, det, fan_start, fan_cells, fan_p) >= 0.0:
         return FIND
     if np.random.random() < explore:
         return np.random.randint(LOOK + 1)
