@@ -78,6 +78,25 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     return row
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the planners before the first timed trial."""
+    world = World.from_dict(
+        {
+            "size": [3, 3],
+            "robot": {"x": 0, "y": 0},
+            "objects": [{"id": "t", "cell": [2, 2], "category": "cup"}],
+            "target": "t",
+        }
+    )
+    config = LegsConfig().replace(planner={"num_sims": 10})
+    model = PlanningModel.build(world, config)
+    for name in ("pouct", "pomcp", "heuristic"):
+        rng = np.random.default_rng(0)
+        run_episode(
+            model, make_planner(name, model), make_belief("particles", world, config, rng), rng, max_steps=2
+        )
+
+
 def execute(
     specs: Sequence[TrialSpec], workers: int = 1, executor: str = "local", address: str | None = None
 ) -> list[dict[str, Any]]:
@@ -87,9 +106,10 @@ def execute(
     if executor != "local":
         raise ValueError(f"unknown executor {executor!r}; expected one of {EXECUTORS}")
     if workers <= 1:
+        warm_up()
         return [run_trial(s) for s in _progress(specs, len(specs))]
     rows: list[dict[str, Any] | None] = [None] * len(specs)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=warm_up) as pool:
         futures = {pool.submit(run_trial, s): i for i, s in enumerate(specs)}
         for future in _progress(as_completed(futures), len(specs)):
             rows[futures[future]] = future.result()
@@ -105,7 +125,7 @@ def _execute_ray(specs: Sequence[TrialSpec], address: str | None) -> list[dict[s
     if started_here:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(run_trial)
+        remote = ray.remote(_warm_and_run)
         refs = [remote.remote(s) for s in specs]
         index = {ref: i for i, ref in enumerate(refs)}
         rows: list[dict[str, Any] | None] = [None] * len(specs)
@@ -119,6 +139,11 @@ def _execute_ray(specs: Sequence[TrialSpec], address: str | None) -> list[dict[s
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _warm_and_run(spec: TrialSpec) -> dict[str, Any]:
+    warm_up()  # a no-op after the first call in a Ray worker: the functions are compiled
+    return run_trial(spec)
 
 
 def _progress(items: Iterable[Any] | None, total: int) -> Any:
