@@ -302,7 +302,7 @@ def search(  # type: ignore[no-untyped-def]
         det = -1
         v = root
         depth = 0
-        tail = 0.0
+        terminal = False
         while depth < max_depth:
             if keep_particles:
                 _keep_particle(v, target, part, part_n)
@@ -320,7 +320,9 @@ def search(  # type: ignore[no-untyped-def]
             if terminal:
                 break
             child = child_of(v, a, obs, q_child, edge_obs, edge_node, edge_next)
-            if child < 0:
+            pose = pose2
+            det = det2
+            if child < 0:  # expand one node, then roll out from it
                 child = new_node(meta, node_n, q_n, q_v, q_child, part_n)
                 if child >= 0:
                     e = meta[1]
@@ -329,47 +331,15 @@ def search(  # type: ignore[no-untyped-def]
                     edge_node[e] = child
                     edge_next[e] = q_child[v, a]
                     q_child[v, a] = e
-                tail = _rollout(
-                    pose2,
-                    target,
-                    det2,
-                    max_depth - depth,
-                    gamma,
-                    width,
-                    explore,
-                    reach,
-                    next_pose,
-                    fan_start,
-                    fan_cells,
-                    fan_p,
-                    fan_q,
-                    probs,
-                    find_cell,
-                    rewards,
-                )
                 break
             v = child
-            pose = pose2
-            det = det2
-            if depth == max_depth:  # the horizon inside the tree: only the leaf value remains
-                tail = _rollout(
-                    pose,
-                    target,
-                    det,
-                    0,
-                    gamma,
-                    width,
-                    explore,
-                    reach,
-                    next_pose,
-                    fan_start,
-                    fan_cells,
-                    fan_p,
-                    fan_q,
-                    probs,
-                    find_cell,
-                    rewards,
-                )
+        # the rollout from the new leaf; at the horizon it adds only the leaf value, if any
+        tail = 0.0
+        if not terminal:
+            tail = _rollout(
+                pose, target, det, max_depth - depth, gamma, width, explore, reach,
+                next_pose, fan_start, fan_cells, fan_p, fan_q, probs, find_cell, rewards,
+            )  # fmt: skip
         deepest = max(deepest, depth)
         value = tail
         for i in range(depth - 1, -1, -1):
