@@ -20,7 +20,7 @@ import logging
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Executor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -243,9 +243,9 @@ class Session:
             "gesture", gesture_layer(self.world, cone), {"source": source, **cone_json(cone)}
         )
 
-    async def record_input(self, payload: dict[str, Any]) -> None:
+    def record_input(self, payload: dict[str, Any]) -> None:
         """An input that changes nothing by itself (e.g. a transcript), kept in the recording."""
-        await self._record("input", payload)
+        self._record("input", payload)
 
     async def latest_camera_pose(self) -> np.ndarray:
         """The map_T_camera of the robot's camera now (looking if it has not looked yet)."""
@@ -342,7 +342,7 @@ class Session:
                 _LOG.exception("session step failed")
                 self._halt()
                 self.episode.error = f"step failed: {exc}"
-                await self._publish()
+                self._publish()
             elapsed = time.perf_counter() - started
             self.step_seconds.append(elapsed)
             self.loop_steps += 1
@@ -375,7 +375,7 @@ class Session:
         ep, robot = self.episode, self._robot()
         ep.step += 1
         ep.action = action.name
-        await self._record(
+        self._record(
             "action",
             {
                 "action": action.name,
@@ -401,7 +401,7 @@ class Session:
             self._find()
             if current:
                 planner.update(action, None, self.belief)
-        await self._publish()
+        self._publish()
 
     async def _look(self, planner: Planner | None) -> None:
         ep = self.episode
@@ -429,7 +429,7 @@ class Session:
         self.belief.update(Action.LOOK, fuse(self.config.fusion, vision=loglik))
         if planner is not None:
             planner.update(Action.LOOK, observation, self.belief)
-        await self._record(
+        self._record(
             "observation",
             {"modality": "vision", "detected_cells": sorted(cells), "detections": ep.detections},
         )
@@ -458,8 +458,8 @@ class Session:
         ep.evidence[modality] = loglik + ep.evidence.get(modality, 0.0)
         self.belief.update(Action.LOOK, fuse(self.config.fusion, **{modality: loglik}))
         await self._new_planner()
-        await self._record("input", {"modality": modality, **payload})
-        await self._publish()
+        self._record("input", {"modality": modality, **payload})
+        self._publish()
 
     async def _rebuild(self) -> None:
         """The belief from the evidence under the current weights, and a fresh planner."""
@@ -499,7 +499,7 @@ class Session:
         )
         self.plan_stats = PlanStats()
         await self._rebuild()
-        await self._publish()
+        self._publish()
 
     def _on_robot_state(self, state: BridgeState, reason: str | None) -> None:
         """From a bridge thread: a robot that paused (STOP, watchdog, fault) pauses the loop."""
@@ -511,10 +511,10 @@ class Session:
         self.episode.error = f"robot paused: {reason}"
 
     async def _control(self, name: str, payload: dict[str, Any] | None = None) -> None:
-        await self._record("control", {"control": name, **(payload or {})})
-        await self._publish()
+        self._record("control", {"control": name, **(payload or {})})
+        self._publish()
 
-    async def _publish(self) -> None:
+    def _publish(self) -> None:
         frame = self.frame()
         ep = self.episode
         target = frame.data.get("target_belief")
@@ -524,13 +524,19 @@ class Session:
             ep.history.append((ep.step, frame.data["entropy"], frame.data["max_belief"], target))
         for listener in self._listeners:
             listener(frame)
-        await self._record("frame", frame.text)
+        self._record("frame", frame.text)
 
-    async def _record(self, kind: str, payload: dict[str, Any] | str) -> None:
-        loop = asyncio.get_running_loop()
-        await loop.run_in_executor(
-            self._record_pool, self.recorder.append, self.episode.recording, self.episode.step, kind, payload
+    def _record(self, kind: str, payload: dict[str, Any] | str) -> None:
+        """Queue one event for the recorder's thread: written in order within milliseconds, without
+        the loop waiting on the disk (a crash loses at most the events of the step in flight)."""
+        future = self._record_pool.submit(
+            self.recorder.append, self.episode.recording, self.episode.step, kind, payload
         )
+        future.add_done_callback(_log_failure)
+
+def _log_failure(future: Future[None]) -> None:
+    if future.exception() is not None:
+        _LOG.error("recording an event failed: %s", future.exception())
 
 
 def cone_json(cone: GestureCone) -> dict[str, Any]:

@@ -3,7 +3,8 @@
 A frame (DESIGN.md, "How data flows") is encoded to compact JSON once, when it is published, and
 the same text goes to every websocket viewer. Each subscriber has a small queue; when it is full
 the oldest frame is dropped, so that a slow viewer sees fewer, newer frames and never slows the
-loop. Per-cell maps travel quantised: uint8 0..255 of value / max, base64-encoded, row-major.
+loop; and no viewer is sent more than MAX_FRAMES_PER_S frames a second (the newest one then).
+Per-cell maps travel quantised: uint8 0..255 of value / max, base64-encoded, row-major.
 """
 
 from __future__ import annotations
@@ -12,10 +13,13 @@ import asyncio
 import base64
 import json
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+MAX_FRAMES_PER_S = 20.0  # per viewer: more than a person can follow; bounds the cost of many viewers
 
 
 def quantise(values: np.ndarray) -> tuple[str, float]:
@@ -52,20 +56,38 @@ class Frame:
 
 
 class Subscription:
-    """One viewer's queue of frames; `put` drops the oldest frame when the queue is full."""
+    """One viewer's waiting frames; `put` drops the oldest when `maxsize` are already waiting."""
 
     def __init__(self, maxsize: int) -> None:
-        self.queue: asyncio.Queue[Frame] = asyncio.Queue(maxsize)
+        self._frames: deque[Frame] = deque(maxlen=maxsize)
+        self._ready = asyncio.Event()
         self.dropped = 0
 
     def put(self, frame: Frame) -> None:
-        if self.queue.full():
-            self.queue.get_nowait()
+        if len(self._frames) == self._frames.maxlen:
             self.dropped += 1
-        self.queue.put_nowait(frame)
+        self._frames.append(frame)
+        self._ready.set()
+
+    async def wait(self) -> None:
+        """Until a frame is waiting."""
+        await self._ready.wait()
 
     async def get(self) -> Frame:
-        return await self.queue.get()
+        """The oldest waiting frame."""
+        await self._ready.wait()
+        frame = self._frames.popleft()
+        if not self._frames:
+            self._ready.clear()
+        return frame
+
+    def take_newest(self) -> Frame:
+        """The newest waiting frame; the older ones are dropped. Call after `wait`."""
+        frame = self._frames.pop()
+        self.dropped += len(self._frames)
+        self._frames.clear()
+        self._ready.clear()
+        return frame
 
 
 class Hub:

@@ -33,7 +33,7 @@ async def speech(request: Request, session: SessionDep, file: Annotated[UploadFi
     loop = asyncio.get_running_loop()
     pool = request.app.state.perception_pool
     text = (await loop.run_in_executor(pool, transcribe, audio, suffix, session.world)).strip()
-    await session.record_input({"modality": "speech", "transcript": text, "bytes": len(audio)})
+    session.record_input({"modality": "speech", "transcript": text, "bytes": len(audio)})
     if not text:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, "file: no words heard in the recording")
     grounding = await session.instruct(text)

@@ -73,3 +73,15 @@ def test_a_slow_subscriber_keeps_only_the_newest_frames():
     slow_seen, dropped, fast_seen = asyncio.run(scenario())
     assert slow_seen == [8, 9] and dropped == 8
     assert fast_seen == list(range(10))
+
+
+def test_take_newest_drops_what_waited_before_it():
+    async def scenario() -> tuple[int, int]:
+        hub = Hub(queue_size=3)
+        sub = hub.subscribe()
+        for step in range(5):
+            hub.publish(Frame({"step": step}))
+        await sub.wait()
+        return sub.take_newest().data["step"], sub.dropped
+
+    assert asyncio.run(scenario()) == (4, 4)
