@@ -1,6 +1,6 @@
 # LEGS dashboard: `legs serve` on the simulated robot, console and API on 8000, 3D view on 8080.
 #   docker build -t legs . && docker run -p 8000:8000 -p 8080:8080 -e LEGS_TOKEN=change-me legs
-# The install steps are the README's; the operator token is LEGS_TOKEN, or printed in the logs.
+# Installed as `make setup` installs, less the dev tools. The operator token: LEGS_TOKEN, or the logs.
 FROM python:3.11-slim
 
 WORKDIR /app
@@ -10,8 +10,10 @@ COPY robot_bridge ./robot_bridge
 COPY server ./server
 COPY frontend ./frontend
 
-# torch first and pinned: an unpinned torch pulls a CUDA build of several GB
+# As `make setup` installs: torch first and pinned (an unpinned torch pulls a CUDA build of several
+# GB), mediapipe and rapidocr without their OpenCV (it clashes with opencv-python-headless), then LEGS.
 RUN python -m pip install --no-cache-dir torch==2.13.0 \
+ && python -m pip install --no-cache-dir --no-deps mediapipe==1.2.3 rapidocr-onnxruntime==1.4.4 \
  && python -m pip install --no-cache-dir -e '.[all]'
 
 ENV LEGS_DB=/data/legs-recordings.sqlite
