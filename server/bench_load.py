@@ -45,7 +45,8 @@ def _serve(port: int, viser_port: int, db: Path, interval: float, no_3d: bool) -
     cmd = [
         sys.executable,
         "-m",
-        "server.cli",
+        "legs_core.cli",
+        "serve",
         "--port",
         str(port),
         "--viser-port",

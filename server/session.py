@@ -534,6 +534,7 @@ class Session:
         )
         future.add_done_callback(_log_failure)
 
+
 def _log_failure(future: Future[None]) -> None:
     if future.exception() is not None:
         _LOG.error("recording an event failed: %s", future.exception())

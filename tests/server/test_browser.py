@@ -55,7 +55,8 @@ def served(tmp_path: Path) -> Iterator[str]:
     cmd = [
         sys.executable,
         "-m",
-        "server.cli",
+        "legs_core.cli",
+        "serve",
         "--port",
         str(port),
         "--viser-port",
