@@ -77,6 +77,7 @@ def _environments(
     if run.scene is not None:
         scene = run.scene
         return {scene.name: lambda rng: scene}
+
     def maker(spec: EnvironmentSpec) -> Callable[[np.random.Generator], World]:
         return lambda rng: generate(spec, rng, run.config.vision)
 

@@ -2,10 +2,12 @@
 
 Human input (gesture, language) arrives as log-likelihood maps before the first step, the way an
 instruction precedes the search; vision arrives after every LOOK from the fan sensor drawn against
-the true objects. The robot's detector looks for the kind of object it is sent for, so it fires on
-the target and on its look-alikes (same category and attributes, `World.lookalikes`), never on
-other objects: telling look-alikes apart is what the human's words and pointing are for. The
-episode ends at FIND or after `max_steps` actions (a failure).
+the true objects. The robot's detector looks for the kind of object it is sent for (`sought`: the
+object the words describe, else the target), so it fires on that object and on its look-alikes
+(same category and attributes, `World.lookalikes`), never on other objects: telling look-alikes
+apart is what the human's words and pointing are for, and words that describe the wrong object
+send the detector after the wrong kind. The episode ends at FIND or after `max_steps` actions (a
+failure).
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ def run_episode(
     rng: np.random.Generator,
     instructions: Sequence[np.ndarray] = (),
     max_steps: int = 200,
+    sought: str | None = None,
 ) -> EpisodeResult:
     """Run one episode on `model.world`, whose `target` must name the intended object."""
     world, cfg = model.world, model.config
@@ -74,7 +77,7 @@ def run_episode(
     if target is None:
         raise ValueError(f"scene {world.name!r} has no target: a simulated episode needs one")
     assert world.target is not None
-    object_cells = np.array([world.cell_index(*o.cell) for o in world.lookalikes(world.target)])
+    object_cells = np.array([world.cell_index(*o.cell) for o in world.lookalikes(sought or world.target)])
     pose = pack_pose(world, world.robot)
     lookalikes = LookalikeMap(world, cfg.vision)
     for loglik in instructions:

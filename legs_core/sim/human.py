@@ -6,7 +6,8 @@ The seven instruction conditions of the paper's Table 4:
 - wrong_gesture: pointing at a distractor (no words);
 - wrong_language: describing a distractor (no pointing);
 - conflicted: pointing at one distractor and describing another (the same one if there is only one).
-A distractor here is any object other than the target, chosen at random.
+A distractor is pointed at at random among all other objects; words describe one that looks
+different from the target when the scene has one.
 
 Language: an utterance names the category, optionally with the colour and where the object
 stands; a synonym may replace the category and speech recognition may garble words (HumanConfig).
@@ -108,15 +109,22 @@ def instruct(
     others = [o for o in world.objects if o.id != target.id]
     if condition != "none" and condition.startswith(("wrong", "conflicted")) and not others:
         raise ValueError(f"condition {condition!r} needs a distractor; scene {world.name!r} has none")
-    picks = list(rng.permutation(len(others))) if others else []
-    wrong_a = others[picks[0]] if others else target
-    wrong_b = others[picks[1]] if len(others) > 1 else wrong_a
+    # words that are wrong describe something that looks different, when there is such a thing: a
+    # look-alike's description differs from the target's only in where it stands
+    different = [o for o in others if (o.category, o.attributes) != (target.category, target.attributes)]
+    order = [others[i] for i in rng.permutation(len(others))]
+    wrong_a = order[0] if order else target
+    wrong_b = next((o for o in order if o in different and o is not wrong_a), wrong_a)
     point = {"gesture": target, "multimodal": target, "wrong_gesture": wrong_a, "conflicted": wrong_a}.get(
         condition
     )
-    say = {"language": target, "multimodal": target, "wrong_language": wrong_a, "conflicted": wrong_b}.get(
-        condition
-    )
+    wrong_words = next((o for o in order if o in different), wrong_a)
+    say = {
+        "language": target,
+        "multimodal": target,
+        "wrong_language": wrong_words,
+        "conflicted": wrong_b,
+    }.get(condition)
     cone = None if point is None else pointing_cone(world, point, rng, config)
     utterance = None if say is None else utter(say, rng, config)
     kappa = None
