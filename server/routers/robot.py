@@ -12,7 +12,7 @@ from ..models import Ok
 from .deps import Operator, SessionDep, ok
 
 router = APIRouter(prefix="/api/robot", tags=["robot"], dependencies=[Operator])
-Command = Literal["forward", "backward", "turn_left", "turn_right", "look", "find", "stand", "sit", "stop"]
+Command = Literal["forward", "backward", "turn_left", "turn_right", "look", "find", "stand", "sit"]
 
 
 @router.post("/stop", summary="STOP: halt the loop and the robot now (works while the planner runs)")
@@ -31,8 +31,6 @@ async def heartbeat(session: SessionDep) -> Ok:
 async def command(command: Command, session: SessionDep) -> Ok:
     if command in ("stand", "sit"):
         await session.posture(command)
-    elif command == "stop":
-        await session.stop()
     else:
         await session.command(Action[command.upper()])
     return ok(session)

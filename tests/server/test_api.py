@@ -286,6 +286,7 @@ def test_scene_upload_starts_a_new_episode_on_it(client):
         "file": ("t.json", json.dumps(yaml.safe_load(_scene_yaml(name="json"))).encode(), "application/json")
     }
     assert client.post("/api/scene", files=as_json, headers=AUTH).json()["name"] == "json"
+    assert "office" in client.get("/api/scenes").json()
     assert client.post("/api/scene/builtin", json={"name": "office"}, headers=AUTH).json()["name"] == "office"
 
 
