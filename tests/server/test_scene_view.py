@@ -48,6 +48,14 @@ def test_scene_view_draws_the_session(tmp_path):
             while not view._target_ring.visible:
                 assert time.time() < deadline
                 time.sleep(0.05)
+            client.post("/api/scene/builtin", json={"name": "office"}, headers=AUTH)
+            deadline = time.time() + 10
+            while view._world is None or view._world.name != "office":  # a new scene is drawn anew
+                assert time.time() < deadline
+                time.sleep(0.05)
+            assert view._cone is None and view._heatmap.image.shape[:2] == tuple(
+                16 * n for n in view._world.shape
+            )
     finally:
         server.stop()
 
