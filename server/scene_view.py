@@ -121,8 +121,8 @@ class SceneView:
             f'<div style="display:flex;justify-content:space-between"><span>0</span>'
             f"<span>belief / likelihood (relative to the best cell)</span><span>max</span></div>"
             '<div style="margin-top:4px;color:#555"><b style="color:#1ea0e6">cyan</b>: camera fan · '
-            '<b style="color:#f07828">orange</b>: pointing cone (one sigma_g) · <b style="color:#d6a000">gold</b>: '
-            "true target (when revealed)</div></div>"
+            '<b style="color:#f07828">orange</b>: pointing cone (one sigma_g) · '
+            '<b style="color:#d6a000">gold</b>: true target (when revealed)</div></div>'
         )
         self._camera = gui.add_image(np.full((120, 160, 3), 230, dtype=np.uint8), label="Robot camera")
         empty = (np.zeros(1), np.zeros(1))
