@@ -1,8 +1,8 @@
 """A session: one robot, its world, belief, planner and the loop that drives them (DESIGN.md step 2).
 
 The loop does what `legs_core.sim.episode.run_episode` does, one step at a time and with a Robot:
-plan -> act -> on LOOK the robot's detections of the objects the instruction asks for (a look-alike
-detector) become a VisionObservation, scored against the look-alike map, fused (Eq. 1) into the
+plan -> act -> on LOOK the robot's detections of the kind of object the instruction asks for (its
+look-alikes) become a VisionObservation, scored against the look-alike map, fused (Eq. 1) into the
 belief (Eq. 3) -> FIND names `model.find_target`. Planning runs on the session's planner thread and
 robot calls on worker threads, so the event loop (REST, websockets, STOP) never waits on them.
 
@@ -435,13 +435,13 @@ class Session:
         )
 
     def _sought(self) -> set[str] | None:
-        """The objects a LOOK is looking for: those the instruction describes at least as well as an
-        unseen object would (kappa >= the background kappa of Eq. 5); None (any) before one."""
+        """The objects a LOOK's detector fires on: the look-alikes (`World.lookalikes`) of the object
+        the instruction describes best, as in `legs_core.sim.episode`; None (any) before one."""
         grounding = self.episode.grounding
-        if grounding is None:
+        if grounding is None or not grounding.kappa:
             return None
-        floor = self.config.language.background_kappa
-        return {oid for oid, kappa in grounding.kappa.items() if kappa >= floor}
+        best = max(grounding.kappa, key=grounding.kappa.__getitem__)
+        return {o.id for o in self.world.lookalikes(best)}
 
     def _find(self) -> None:
         ep, world = self.episode, self.world
