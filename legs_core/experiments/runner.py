@@ -7,6 +7,7 @@ config and the seed. The same specs give the same rows on every executor, in spe
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 import zlib
 from collections.abc import Iterable, Sequence
@@ -110,7 +111,9 @@ def execute(
         warm_up()
         return [run_trial(s) for s in _progress(specs, len(specs))]
     rows: list[dict[str, Any] | None] = [None] * len(specs)
-    with ProcessPoolExecutor(max_workers=workers, initializer=warm_up) as pool:
+    # spawn, not fork: a parent that already runs torch or BLAS threads deadlocks forked children
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=warm_up) as pool:
         futures = {pool.submit(run_trial, s): i for i, s in enumerate(specs)}
         for future in _progress(as_completed(futures), len(specs)):
             rows[futures[future]] = future.result()
