@@ -1,11 +1,12 @@
 """Load benchmark (a script, not a test): many websocket viewers while the loop runs PO-UCT.
 
-    python -m server.bench_load [--viewers 50] [--duration 60] [--baseline 20] [--time-budget 0]
+    python -m server.bench_load [--viewers 50] [--duration 60] [--baseline 30] [--time-budget 0]
 
 Starts `legs serve` (simulated robot, kitchen scene, 3D view on) in a subprocess, runs the search
-loop continuously with PO-UCT, measures the loop's step rate with no viewers, then connects the
-viewers over loopback for `--duration` seconds and prints: frames delivered per viewer per second,
-p50/p95 latency from publish (the frame's `t`) to receipt, and the loop's step rate with them.
+for "the red cup" with PO-UCT over and over (continuous mode), measures the loop's step rate with
+no viewers (half before, half after them), connects the viewers over loopback for `--duration`
+seconds and prints: frames delivered per viewer per second, p50/p95 latency from publish (the
+frame's `t`) to receipt, and the loop's step rate with them.
 Targets: >= 5 frames/s per viewer, p95 <= 100 ms, loop slowed by <= 10%.
 """
 
@@ -117,7 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m server.bench_load", description=__doc__.split("\n")[0])
     p.add_argument("--viewers", type=int, default=50)
     p.add_argument("--duration", type=float, default=60.0, help="seconds with the viewers connected")
-    p.add_argument("--baseline", type=float, default=20.0, help="seconds of loop without viewers")
+    p.add_argument(
+        "--baseline",
+        type=float,
+        default=30.0,
+        help="seconds of loop without viewers, half before and half after them",
+    )
     p.add_argument(
         "--time-budget",
         type=float,
@@ -145,8 +151,14 @@ def main(argv: list[str] | None = None) -> int:
                 base + "/api/session/control", headers=auth, json={"action": "start"}
             ).raise_for_status()
             time.sleep(2.0)  # warm up (compiled planner, first frames)
-            alone, alone_ms = _loop_rate(base, args.baseline)
+            # without viewers before and after the viewers, so that drift (other work on the
+            # machine) shows as the difference between the two and does not count as slowdown
+            before, before_ms = _loop_rate(base, args.baseline / 2)
             viewers, loaded, loaded_ms = asyncio.run(_viewers(base, args.viewers, args.duration))
+            time.sleep(1.0)  # the viewers' sockets close
+            after, after_ms = _loop_rate(base, args.baseline / 2)
+            print(f"loop steps/s without viewers: before {before:.2f}, after {after:.2f}")
+            alone, alone_ms = (before + after) / 2, (before_ms + after_ms) / 2
         finally:
             proc.terminate()
             proc.wait(timeout=20)

@@ -101,6 +101,11 @@ def main_serve(argv: list[str]) -> int:
         return 1
     import uvicorn
 
+    # The loop's worker threads (planner, robot, camera) hand results back to the event loop many
+    # times a step; with many viewers the event loop holds the GIL often, and the default 5 ms
+    # switch interval then delays each handoff. 1 ms keeps the loop's pace (server/bench_load.py).
+    sys.setswitchinterval(0.001)
+
     token = args.token or new_token()
     view, viser_port = None, None
     if not args.no_3d:

@@ -57,7 +57,7 @@ class LoopSettings:
     solver: str = "pouct"
     belief: str = "histogram"
     step_interval_s: float = 0.5  # at least this long between loop steps, so people can follow
-    continuous: bool = False  # after FIND start a new episode by itself (kiosk demos, benchmarks)
+    continuous: bool = False  # after FIND search again from the start, same input (kiosks, benchmarks)
     pause_after_find_s: float = 2.0  # continuous mode: how long a result stays up before the next episode
     reveal_target: bool = False  # show the true target (simulation only) to everyone
     layer: str = "belief"  # which map the 3D view shows: the fused belief or one modality
@@ -351,11 +351,29 @@ class Session:
                 await self._continue_after_find()
 
     async def _continue_after_find(self) -> None:
+        """The same search again from the start: a new episode that keeps the human's input."""
         await asyncio.sleep(self.settings.pause_after_find_s)
-        if self._running.is_set():
-            async with self._act_lock:
-                await self._new_episode(self.world, new_robot=self.robot_kind == "sim")
-            self.episode.status = "running"
+        if not self._running.is_set():
+            return
+        old = self.episode
+        async with self._act_lock:
+            await self._new_episode(self.world, new_robot=self.robot_kind == "sim")
+            ep = self.episode
+            ep.evidence = {m: old.evidence[m] for m in ("gesture", "language") if m in old.evidence}
+            ep.cone, ep.instruction, ep.grounding = old.cone, old.instruction, old.grounding
+            if ep.evidence:
+                self._record(
+                    "input",
+                    {
+                        "modality": "carried over",
+                        "from_recording": old.recording,
+                        "instruction": old.instruction,
+                        "modalities": sorted(ep.evidence),
+                    },
+                )
+                await self._rebuild()
+            ep.status = "running"
+            self._publish()
 
     async def _plan_and_act(self, from_loop: bool) -> None:
         async with self._act_lock:

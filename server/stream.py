@@ -3,7 +3,7 @@
 A frame (DESIGN.md, "How data flows") is encoded to compact JSON once, when it is published, and
 the same text goes to every websocket viewer. Each subscriber has a small queue; when it is full
 the oldest frame is dropped, so that a slow viewer sees fewer, newer frames and never slows the
-loop; and no viewer is sent more than MAX_FRAMES_PER_S frames a second (the newest one then).
+loop; and frames go out at most MAX_FRAMES_PER_S times a second (the newest one then).
 Per-cell maps travel quantised: uint8 0..255 of value / max, base64-encoded, row-major.
 """
 
@@ -91,11 +91,15 @@ class Subscription:
 
 
 class Hub:
-    """Publishes frames to every subscriber; remembers the latest frame for late joiners."""
+    """Publishes frames to every subscriber, at most `max_rate_hz` times a second (then the newest
+    frame, as soon as the interval allows); remembers the latest frame for late joiners."""
 
-    def __init__(self, queue_size: int = 2) -> None:
+    def __init__(self, queue_size: int = 2, max_rate_hz: float | None = MAX_FRAMES_PER_S) -> None:
         self._queue_size = queue_size
+        self._period = 0.0 if max_rate_hz is None else 1.0 / max_rate_hz
         self._subscribers: set[Subscription] = set()
+        self._sent_at = -float("inf")
+        self._flush: asyncio.TimerHandle | None = None
         self.latest: Frame | None = None
 
     def subscribe(self) -> Subscription:
@@ -113,7 +117,19 @@ class Hub:
         return len(self._subscribers)
 
     def publish(self, frame: Frame) -> None:
-        """Hand `frame` to every subscriber; call on the event loop thread."""
+        """Hand `frame` to every subscriber, now or when the rate allows; on the event loop thread."""
         self.latest = frame
+        wait = self._period - (time.monotonic() - self._sent_at)
+        if wait <= 0:
+            self._broadcast()
+        elif self._flush is None:
+            self._flush = asyncio.get_running_loop().call_later(wait, self._broadcast)
+
+    def _broadcast(self) -> None:
+        self._flush = None
+        self._sent_at = time.monotonic()
+        frame = self.latest
+        if frame is None:
+            return
         for sub in self._subscribers:
             sub.put(frame)

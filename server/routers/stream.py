@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import time
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from ..stream import MAX_FRAMES_PER_S, Subscription
+from ..stream import Subscription
 
 router = APIRouter(tags=["stream"])
 
@@ -30,16 +29,10 @@ async def stream(websocket: WebSocket) -> None:
 
 
 async def _send(websocket: WebSocket, sub: Subscription) -> None:
-    """Each frame as soon as it comes, but at most MAX_FRAMES_PER_S a second (then the newest)."""
-    period, last = 1.0 / MAX_FRAMES_PER_S, 0.0
+    """The newest waiting frame, whenever there is one (the hub paces them)."""
     while True:
         await sub.wait()
-        wait = period - (time.monotonic() - last)
-        if wait > 0:
-            await asyncio.sleep(wait)
-        frame = sub.take_newest()
-        last = time.monotonic()
-        await websocket.send_text(frame.text)
+        await websocket.send_text(sub.take_newest().text)
 
 
 async def _drain(websocket: WebSocket) -> None:

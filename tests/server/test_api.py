@@ -426,3 +426,19 @@ def test_stop_answers_at_once_while_the_planner_thinks_and_its_plan_is_dropped(c
     time.sleep(2.5)  # the plan in flight finishes and is dropped
     f = frame(client)
     assert f["step"] == 0 and f["status"] == "paused" and f["pose"] == [0, 0, 0]
+
+
+def test_continuous_mode_searches_again_with_the_same_instruction(client):
+    client.patch("/api/session/settings", json={"continuous": True, "pause_after_find_s": 0.0}, headers=AUTH)
+    client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+    first = frame(client)["recording"]
+    client.post("/api/session/control", json={"action": "start"}, headers=AUTH)
+    deadline = time.time() + 90
+    while frame(client)["recording"] == first:
+        assert time.time() < deadline, "no second episode"
+        time.sleep(0.1)
+    f = frame(client)
+    client.post("/api/session/control", json={"action": "pause"}, headers=AUTH)
+    assert f["instruction"] == "the red cup" and "language" in f["layers"]
+    events = client.get(f"/api/recordings/{f['recording']}").json()["events"]
+    assert any(e["payload"].get("modality") == "carried over" for e in events if e["kind"] == "input")

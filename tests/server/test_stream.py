@@ -61,7 +61,7 @@ def test_quantise_round_trip():
 
 def test_a_slow_subscriber_keeps_only_the_newest_frames():
     async def scenario() -> tuple[list[int], int, list[int]]:
-        hub = Hub(queue_size=2)
+        hub = Hub(queue_size=2, max_rate_hz=None)
         slow, fast = hub.subscribe(), hub.subscribe()
         seen_fast = []
         for step in range(10):
@@ -77,7 +77,7 @@ def test_a_slow_subscriber_keeps_only_the_newest_frames():
 
 def test_take_newest_drops_what_waited_before_it():
     async def scenario() -> tuple[int, int]:
-        hub = Hub(queue_size=3)
+        hub = Hub(queue_size=3, max_rate_hz=None)
         sub = hub.subscribe()
         for step in range(5):
             hub.publish(Frame({"step": step}))
@@ -85,3 +85,16 @@ def test_take_newest_drops_what_waited_before_it():
         return sub.take_newest().data["step"], sub.dropped
 
     assert asyncio.run(scenario()) == (4, 4)
+
+
+def test_the_hub_paces_frames_and_sends_the_newest_when_the_interval_allows():
+    async def scenario() -> list[int]:
+        hub = Hub(queue_size=4, max_rate_hz=20.0)
+        sub = hub.subscribe()
+        for step in range(10):  # a burst far above 20 frames/s
+            hub.publish(Frame({"step": step}))
+        got = [(await sub.get()).data["step"]]
+        got.append((await asyncio.wait_for(sub.get(), timeout=0.2)).data["step"])  # within 1/20 s
+        return got
+
+    assert asyncio.run(scenario()) == [0, 9]
