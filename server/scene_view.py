@@ -18,6 +18,7 @@ import numpy as np
 import viser
 
 from legs_core.world import World
+from robot_bridge import LookResult
 from robot_bridge.sim import object_colour
 
 from .colormap import OBSTACLE, colourise, css_gradient
@@ -85,7 +86,7 @@ class SceneView:
         self._latest: Frame | None = None
         self._wake = threading.Event()
         self._world: World | None = None
-        self._look_id: int | None = None
+        self._look: LookResult | None = None  # the look drawn last (held, so it is not a reused id)
         self._cone: tuple[float, ...] | None = None
         self._eye: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
         self._build_gui()
@@ -328,9 +329,9 @@ class SceneView:
 
     def _draw_camera(self, session: Session) -> None:
         look = session.episode.look
-        if look is None or not look.frames or id(look) == self._look_id:
+        if look is None or not look.frames or look is self._look:
             return
-        self._look_id = id(look)
+        self._look = look
         image = look.frames[0].image
         try:
             from legs_core.perception.draw import draw_marks

@@ -36,7 +36,7 @@ def test_scene_view_draws_the_session(tmp_path):
             )
             client.post("/api/robot/look", headers=AUTH)
             deadline = time.time() + 10
-            while view._cone is None or view._look_id is None:  # drawn on the view's thread
+            while view._cone is None or view._look is None:  # drawn on the view's thread
                 assert time.time() < deadline, "the view did not draw the frames"
                 time.sleep(0.05)
             assert view._robot.position[0] == pytest.approx(0.25)
