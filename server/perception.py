@@ -37,7 +37,10 @@ def _module(name: str) -> ModuleType:
 
 def decode_image(data: bytes) -> np.ndarray:
     """RGB uint8 (H, W, 3) from PNG/JPEG/WebP bytes; ValueError if they are not an image."""
-    from PIL import Image, UnidentifiedImageError
+    try:
+        from PIL import Image, UnidentifiedImageError
+    except ImportError as exc:
+        raise PerceptionUnavailable(f"perception not installed: image decoding ({exc})") from None
 
     try:
         with Image.open(io.BytesIO(data)) as image:
