@@ -53,6 +53,7 @@ def create_app(settings: ServerSettings) -> FastAPI:
         title="LEGS",
         version="0.1.0",
         lifespan=_lifespan,
+        docs_url=None,  # served by _add_docs from bundled assets: the default pulls them from a CDN
         description="Operate a LEGS-POMDP object search live: instructions, pointing, the robot, "
         "the belief. Mutating endpoints need the operator token (bearer or login cookie).",
     )
@@ -62,6 +63,7 @@ def create_app(settings: ServerSettings) -> FastAPI:
     for module in (control, inputs, robot, scenes, recordings, stream):
         app.include_router(module.router)
     _add_error_handlers(app)
+    _add_docs(app)
     _add_pages(app)
     app.middleware("http")(_limit_body)
     return app
@@ -96,6 +98,25 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         await session.close()
         app.state.perception_pool.shutdown(wait=False, cancel_futures=True)
         app.state.recorder.close()
+
+
+def _add_docs(app: FastAPI) -> None:
+    """Swagger UI at /docs from the swagger-ui-bundle package, so the API docs work offline."""
+    import swagger_ui_bundle
+    from fastapi.openapi.docs import get_swagger_ui_html
+    from fastapi.responses import HTMLResponse
+
+    app.mount("/docs-assets", StaticFiles(directory=swagger_ui_bundle.swagger_ui_path), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    async def _docs() -> HTMLResponse:
+        return get_swagger_ui_html(
+            openapi_url=app.openapi_url or "/openapi.json",
+            title="LEGS API",
+            swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+            swagger_css_url="/docs-assets/swagger-ui.css",
+            swagger_favicon_url="/docs-assets/favicon-32x32.png",
+        )
 
 
 async def _limit_body(request: Request, call_next: Callable[[Request], Any]) -> Response:

@@ -91,6 +91,10 @@ def test_healthz_and_pages(client):
     ]:
         assert path in paths
     assert client.get("/api/view").json() == {"viser_port": None}
+    docs = client.get("/docs")
+    assert docs.status_code == 200 and "/docs-assets/swagger-ui-bundle.js" in docs.text
+    assert "cdn" not in docs.text.lower()
+    assert client.get("/docs-assets/swagger-ui-bundle.js").status_code == 200
 
 
 def test_session_state_hides_the_target_until_revealed(client):
