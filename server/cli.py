@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -65,6 +66,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+OPERATOR_HEARTBEAT_TIMEOUT = 3.0  # seconds without a console heartbeat before Spot pauses
+
+
 def robot_factory(kind: str, spot_host: str | None) -> RobotFactory:
     """How the session makes its robot for a world: SimRobot, or SpotRobot from SPOT_* settings."""
     if kind == "sim":
@@ -81,6 +85,9 @@ def robot_factory(kind: str, spot_host: str | None) -> RobotFactory:
     try:
         env = {**os.environ, **({"SPOT_HOST": spot_host} if spot_host else {})}
         spot_settings = SpotSettings.from_env(env)
+        # motion needs a live operator: a console that stops its 1 s heartbeat pauses Spot
+        safety = dataclasses.replace(spot_settings.safety, heartbeat_timeout=OPERATOR_HEARTBEAT_TIMEOUT)
+        spot_settings = dataclasses.replace(spot_settings, safety=safety)
     except RobotError as exc:
         raise SystemExit(f"error: {exc}") from None
 
