@@ -88,7 +88,7 @@ class BeliefConfig:
 class PlannerConfig:
     """Budgets and constants of the tree-search planners (PO-UCT, POMCP) and heuristics."""
 
-    num_sims: int = 2000
+    num_sims: int = 5000
     time_budget_s: float = 0.0  # > 0: plan for this long instead of num_sims
     max_depth: int = 10
     exploration: float = 100.0  # UCB1 constant c; rewards are in the +-100 range

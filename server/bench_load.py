@@ -27,6 +27,8 @@ import httpx
 import numpy as np
 import websockets
 
+from legs_core.config import LegsConfig
+
 TOKEN = "bench-token"
 
 
@@ -128,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         "--time-budget",
         type=float,
         default=0.0,
-        help="PO-UCT planning time per step, seconds (default 0: the config's num_sims, 2000)",
+        help="PO-UCT planning time per step, seconds (default 0: the config's num_sims)",
     )
     p.add_argument("--interval", type=float, default=0.0, help="loop pacing between steps, seconds")
     p.add_argument("--no-3d", action="store_true", help="run without the viser 3D view")
@@ -167,7 +169,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _budget(seconds: float) -> str:
-    return f"time budget {seconds} s/step" if seconds > 0 else "2000 simulations/step (the default config)"
+    if seconds > 0:
+        return f"time budget {seconds} s/step"
+    return f"{LegsConfig().planner.num_sims} simulations/step (the default config)"
 
 
 def _report(
