@@ -38,32 +38,24 @@ class Viewer:
     latencies: list[float] = field(default_factory=list)
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 
 
+def serve_command(port: int, viser_port: int, db: Path, token: str, *extra: str) -> list[str]:
+    """`legs serve` as a user starts it, on these ports, with this operator token."""
+    return [
+        sys.executable, "-m", "legs_core.cli", "serve",
+        "--port", str(port), "--viser-port", str(viser_port), "--token", token, "--db", str(db), *extra,
+    ]  # fmt: skip
+
+
 def _serve(port: int, viser_port: int, db: Path, interval: float, no_3d: bool) -> subprocess.Popen[bytes]:
-    cmd = [
-        sys.executable,
-        "-m",
-        "legs_core.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--viser-port",
-        str(viser_port),
-        "--token",
-        TOKEN,
-        "--db",
-        str(db),
-        "--step-interval",
-        str(interval),
-        "--continuous",
-        "--solver",
-        "pouct",
-    ]
+    cmd = serve_command(
+        port, viser_port, db, TOKEN, "--step-interval", str(interval), "--continuous", "--solver", "pouct"
+    )
     proc = subprocess.Popen(
         [*cmd, *(["--no-3d"] if no_3d else [])], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
@@ -135,9 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--interval", type=float, default=0.0, help="loop pacing between steps, seconds")
     p.add_argument("--no-3d", action="store_true", help="run without the viser 3D view")
     args = p.parse_args(argv)
-    port = _free_port()
+    port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
-        proc = _serve(port, _free_port(), Path(tmp) / "bench.sqlite", args.interval, args.no_3d)
+        proc = _serve(port, free_port(), Path(tmp) / "bench.sqlite", args.interval, args.no_3d)
         base = f"http://127.0.0.1:{port}"
         try:
             auth = {"Authorization": f"Bearer {TOKEN}"}

@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
+
+from server.bench_load import free_port, serve_command
 
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(os.environ.get("LEGS_TEST_ARTIFACTS", Path(__file__).parent / "artifacts"))
@@ -42,32 +42,11 @@ pytestmark = [
 ]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture
 def served(tmp_path: Path) -> Iterator[str]:
     """`legs serve` in a subprocess, as a user starts it; yields the console's base URL."""
-    port, viser_port = _free_port(), _free_port()
-    cmd = [
-        sys.executable,
-        "-m",
-        "legs_core.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--viser-port",
-        str(viser_port),
-        "--token",
-        TOKEN,
-        "--db",
-        str(tmp_path / "rec.sqlite"),
-        "--step-interval",
-        "0.25",
-    ]
+    port, viser_port = free_port(), free_port()
+    cmd = serve_command(port, viser_port, tmp_path / "rec.sqlite", TOKEN, "--step-interval", "0.25")
     log = (tmp_path / "serve.log").open("w")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=Path(__file__).parents[2])
     base = f"http://127.0.0.1:{port}"
