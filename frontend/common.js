@@ -209,7 +209,8 @@ function showStats(frame) {
   setText("st-found", found ? (found.object_id || `cell ${found.cell}`) + (found.success === null ? "" : found.success ? " ✔" : " ✘") : "—");
   const pill = document.getElementById("status-pill");
   if (pill) { pill.textContent = frame.status; pill.className = "pill " + frame.status; }
-  setText("instruction-shown", frame.instruction ? `“${frame.instruction}” · ${frame.grounder}` : "no instruction yet");
+  const marks = frame.marks ? ` + Set-of-Marks (${frame.marks.grounder}${frame.marks.error ? ", failed" : ""})` : "";
+  setText("instruction-shown", frame.instruction ? `“${frame.instruction}” · ${frame.grounder}${marks}` : "no instruction yet");
 }
 
 /** Open /ws/stream and hand every frame to `onFrame`; reconnects after a drop. */

@@ -150,9 +150,21 @@ function upload(path, file, done) {
   return call("POST", path, form, done);
 }
 
+/** kappa per scene object, then the best Set-of-Marks marks on the map (or why there are none). */
 function showKappa(g) {
-  document.getElementById("kappa").innerHTML = Object.entries(g.kappa)
-    .map(([id, k]) => `<span title="${g.grounder}">${id} ${k.toFixed(2)}</span>`).join("");
+  const pills = Object.entries(g.kappa).map(([id, k]) => [`${id} ${k.toFixed(2)}`, g.grounder]);
+  if (g.marks) {
+    const where = `Set-of-Marks (${g.marks.grounder})`;
+    g.marks.marks.filter((m) => m.cell >= 0).sort((a, b) => b.kappa - a.kappa).slice(0, 5)
+      .forEach((m) => pills.push([`mark ${m.mark} · cell ${m.cell} ${m.kappa.toFixed(2)}`, `${where}, ${m.source}`]));
+    if (g.marks.error) pills.push([`marks failed: ${g.marks.error}`, where]);
+  }
+  document.getElementById("kappa").replaceChildren(...pills.map(([text, title]) => {
+    const pill = document.createElement("span");
+    pill.textContent = text;
+    pill.title = title;
+    return pill;
+  }));
 }
 
 function wireRay() {

@@ -16,6 +16,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from legs_core.config import LegsConfig
+from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import World
 from robot_bridge import RobotError
 
@@ -46,6 +47,7 @@ class ServerSettings:
     viser_port: int | None = None  # the 3D view's port on this host (None: no 3D view)
     on_session: Callable[[Session], None] | None = None  # e.g. attach the viser scene view
     warm_embeddings: bool = True  # load the sentence-embedding model before serving
+    perception: PerceptionSettings = field(default_factory=PerceptionSettings.from_env)  # LEGS_* variables
 
 
 def create_app(settings: ServerSettings) -> FastAPI:
@@ -82,6 +84,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.recorder,
         app.state.perception_pool,
         settings.loop,
+        perception=settings.perception,
     )
     session.add_listener(app.state.hub.publish)
     if settings.on_session is not None:

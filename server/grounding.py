@@ -2,15 +2,21 @@
 
 - Language: kappa per scene object from `legs_core.perception.embeddings.similarity`, with the
   MiniLM sentence embeddings when they are installed; otherwise, or when the operator turns the
-  embeddings off, its lexical word-overlap backend, reported as the "lexical fallback". Either
-  way Eq. 5 is `legs_core.observation.language_loglik`.
+  embeddings off, its lexical word-overlap backend, reported as the "lexical fallback". And, as
+  on the paper's robot, Set-of-Marks grounding of the robot's camera frames
+  (`legs_core.perception.grounding`): regions -> numbered marks -> kappa per mark (the chat VLM
+  when LEGS_VLM_BASE_URL is set, else the offline grounder) -> the map cell under each mark's
+  foot. A scene object's cell keeps its description's kappa (`Grounding.kappa_by_cell` says
+  why); cells only marks cover take the best mark's. Eq. 5 is `legs_core.observation.language_loglik`.
 - A pointing ray drawn on the map becomes a gesture cone through `gesture_cone` (Eq. 6) with all
   vectors along the drawn direction, so its opening is the configured minimum.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -24,17 +30,73 @@ from legs_core.observation import (
     language_loglik,
 )
 from legs_core.perception import embeddings
+from legs_core.perception.grounding import Grounder, ground_frame, kappa_by_cell, make_grounder
+from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import World
+from robot_bridge import CameraFrame, LookResult
+
+_LOG = logging.getLogger(__name__)
 
 WRIST_HEIGHT_M = 1.3  # an adult's pointing hand, when the operator draws a ray on the map
 
 
 @dataclass(frozen=True)
+class Mark:
+    """A Set-of-Marks region of one camera frame: its number as drawn (1..N), its box in pixels,
+    the map cell under its foot (flat index, -1 off the map) and its kappa for the instruction."""
+
+    source: str
+    number: int
+    box: tuple[int, int, int, int]
+    cell: int
+    kappa: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "mark": self.number,
+            "box": list(self.box),
+            "cell": self.cell,
+            "kappa": round(self.kappa, 4),
+        }
+
+
+@dataclass(frozen=True)
 class Grounding:
-    """kappa per object id and which grounder produced it."""
+    """kappa per object id and which grounder produced it; with the Set-of-Marks marks of the
+    camera frames of `look`, their grounder and, when that grounding failed, why."""
 
     kappa: dict[str, float]
     grounder: str
+    marks: tuple[Mark, ...] = ()
+    mark_grounder: str | None = None  # None: no camera frame to ground on
+    mark_error: str | None = None
+    look: LookResult | None = field(default=None, repr=False, compare=False)
+
+    def kappa_by_cell(self, world: World) -> dict[int, float]:
+        """kappa per map cell for Eq. 5. A scene object's cell keeps its description's kappa: the
+        map says what stands there, while a mark in that cell may be something else whose foot
+        lands there (the floor, a neighbour's edge, a raised object cast onto the floor), so
+        taking the larger would let such noise overrule what is known. A cell that only marks
+        cover takes its best mark's kappa: where the map lists nothing (a Spot's map), the marks
+        are the only language evidence."""
+        cells = np.array([m.cell for m in self.marks], dtype=int)
+        by_mark = kappa_by_cell(cells, np.array([m.kappa for m in self.marks]))
+        return by_mark | {world.cell_index(*world.object(oid).cell): k for oid, k in self.kappa.items()}
+
+    def to_json(self) -> dict[str, Any]:
+        """What the API answers and the recording keeps (with the instruction's text)."""
+        return {"kappa": self.kappa, "grounder": self.grounder, "marks": self.marks_json()}
+
+    def marks_json(self) -> dict[str, Any] | None:
+        """The marks as the API, the recording and the viewers get them; None without a frame."""
+        if self.mark_grounder is None:
+            return None
+        return {
+            "grounder": self.mark_grounder,
+            "error": self.mark_error,
+            "marks": [m.to_json() for m in self.marks],
+        }
 
 
 def embedder(use_embeddings: bool) -> embeddings.Embedder:
@@ -50,10 +112,55 @@ def ground_utterance(world: World, utterance: str, use_embeddings: bool) -> Grou
     return Grounding({o.id: float(k) for o, k in zip(world.objects, scores, strict=True)}, name)
 
 
+def ground_instruction(
+    world: World,
+    utterance: str,
+    look: LookResult | None,
+    use_embeddings: bool,
+    perception: PerceptionSettings,
+) -> Grounding:
+    """kappa per scene object and per mark of each of the look's camera frames; blocking.
+
+    A Set-of-Marks failure (the chat VLM unreachable, OpenCV missing) keeps the objects' kappa
+    and says what went wrong in `mark_error`: the instruction is never lost to it."""
+    described = ground_utterance(world, utterance, use_embeddings)
+    if look is None or not look.frames:
+        return described
+    grounder = make_grounder("auto", perception, embedder(use_embeddings))
+    try:
+        marks = tuple(
+            m for frame in look.frames for m in frame_marks(world, frame, utterance, grounder, perception.ocr)
+        )
+    except Exception as exc:  # the marks add evidence; without them the instruction still stands
+        _LOG.warning("Set-of-Marks grounding failed: %s", exc)
+        return replace(described, mark_grounder=grounder.name, mark_error=str(exc), look=look)
+    return replace(described, marks=marks, mark_grounder=grounder.name, look=look)
+
+
+def frame_marks(
+    world: World, frame: CameraFrame, utterance: str, grounder: Grounder, ocr: bool
+) -> list[Mark]:
+    """The numbered marks of one camera frame, each scored against `utterance` and placed on the
+    map cell under its foot through the frame's intrinsics and camera pose (floor plane z = 0)."""
+    result, cells = ground_frame(
+        frame.image,
+        utterance,
+        grounder,
+        frame.intrinsics,
+        frame.map_T_camera,
+        world.cell_size,
+        world.shape,
+        ocr,
+    )
+    return [
+        Mark(frame.source, number, region.box, int(cell), float(k))
+        for number, (region, cell, k) in enumerate(zip(result.regions, cells, result.kappa, strict=True), 1)
+    ]
+
+
 def language_layer(world: World, grounding: Grounding, cfg: LegsConfig) -> np.ndarray:
-    """(H, W) log P_l of Eq. 5 from per-object kappa."""
-    by_cell = {world.cell_index(*world.object(oid).cell): k for oid, k in grounding.kappa.items()}
-    return language_loglik(kappa_map(world.shape, by_cell, cfg.language), cfg.language)
+    """(H, W) log P_l of Eq. 5 from the grounding's kappa per cell."""
+    return language_loglik(kappa_map(world.shape, grounding.kappa_by_cell(world), cfg.language), cfg.language)
 
 
 def drawn_ray_cone(

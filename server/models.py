@@ -24,10 +24,27 @@ class Instruction(_Strict):
     text: str = Field(min_length=1, max_length=500, description="what the person said, e.g. 'the red cup'")
 
 
+class MarkOut(BaseModel):
+    source: str = Field(description="the camera whose frame the mark is on")
+    mark: int = Field(description="the mark's number as drawn on the frame, 1..N")
+    box: tuple[int, int, int, int] = Field(description="x0, y0, x1, y1 in pixels")
+    cell: int = Field(description="the map cell under the mark's foot (row-major index), -1 off the map")
+    kappa: float = Field(description="how well the mark matches the text, in [0, 1]")
+
+
+class MarksOut(BaseModel):
+    grounder: str = Field(description="offline (region descriptions) or chat (a vision-language model)")
+    error: str | None = Field(description="why there are no marks, when their grounding failed")
+    marks: list[MarkOut]
+
+
 class GroundingOut(BaseModel):
     text: str
     kappa: dict[str, float] = Field(description="similarity in [0, 1] of each scene object to the text")
     grounder: str = Field(description="which grounder scored it: the embedding model or the lexical fallback")
+    marks: MarksOut | None = Field(
+        description="Set-of-Marks grounding of the robot's latest camera frames (null without a frame)"
+    )
 
 
 class SpeechOut(GroundingOut):

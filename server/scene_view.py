@@ -2,9 +2,10 @@
 
 Static parts (floor grid, obstacles, objects with labels) are drawn once per scene; every frame
 moves the robot and its camera fan, repaints the heatmap of the chosen layer, redraws the gesture
-cone and the human, and updates the charts and the latest camera frame with its Set-of-Marks
-numbers. Drawing runs on the view's own thread from the newest frame, so a slow browser or a big
-scene never holds up the session loop.
+cone and the human, and updates the charts and the latest camera frame: with the robot's
+detections, or, after an instruction grounded on that frame, its Set-of-Marks marks, each with
+its number and kappa (the best in green). Drawing runs on the view's own thread from the newest
+frame, so a slow browser or a big scene never holds up the session loop.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from robot_bridge import LookResult
 from robot_bridge.sim import object_colour
 
 from .colormap import OBSTACLE, colourise, css_gradient
+from .grounding import Grounding
 from .session import Session
 from .stream import Frame, dequantise
 
@@ -87,6 +89,7 @@ class SceneView:
         self._wake = threading.Event()
         self._world: World | None = None
         self._look: LookResult | None = None  # the look drawn last (held, so it is not a reused id)
+        self._grounding: Grounding | None = None  # the instruction whose marks were drawn on it
         self._cone: tuple[float, ...] | None = None
         self._eye: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
         self._build_gui()
@@ -328,17 +331,29 @@ class SceneView:
             self._target.data = (steps, np.array([h[3] or 0.0 for h in history]))
 
     def _draw_camera(self, session: Session) -> None:
-        look = session.episode.look
-        if look is None or not look.frames or look is self._look:
+        look, grounding = session.episode.look, session.episode.grounding
+        if look is None or not look.frames or (look is self._look and grounding is self._grounding):
             return
-        self._look = look
-        image = look.frames[0].image
+        self._look, self._grounding = look, grounding
         try:
-            from legs_core.perception.draw import draw_marks
-        except ImportError:
-            self._camera.image = image
-            return
-        self._camera.image = draw_marks(image, [d.bbox for d in look.detections])
+            self._camera.image = camera_panel(look, grounding)
+        except ImportError:  # no OpenCV to draw with: the frame as it came
+            self._camera.image = look.frames[0].image
+
+
+def camera_panel(look: LookResult, grounding: Grounding | None) -> np.ndarray:
+    """The look's first frame with the Set-of-Marks marks of `grounding` when it was grounded on
+    this look (each numbered and captioned with its kappa, the best in green), else with the
+    robot's detections."""
+    from legs_core.perception.draw import draw_marks
+
+    frame = look.frames[0]
+    grounded = grounding.marks if grounding is not None and grounding.look is look else ()
+    marks = [m for m in grounded if m.source == frame.source]
+    if not marks:
+        return draw_marks(frame.image, [d.bbox for d in look.detections])
+    best = max(marks, key=lambda m: m.kappa).number
+    return draw_marks(frame.image, [m.box for m in marks], best, [f"{m.kappa:.2f}" for m in marks])
 
 
 def _cone_length(apex: np.ndarray, axis: np.ndarray, size: tuple[float, float]) -> float:

@@ -30,12 +30,13 @@ from legs_core.belief import Belief, entropy, max_belief
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
 from legs_core.observation import GestureCone, LookalikeMap, VisionObservation, fuse
+from legs_core.perception.settings import PerceptionSettings
 from legs_core.planning import PLANNERS, Planner, PlanningModel, PlanStats
 from legs_core.sim.episode import BELIEFS, make_belief, make_planner
 from legs_core.world import Pose, World
 from robot_bridge import BridgeState, LookResult, Robot, RobotError
 
-from .grounding import Grounding, gesture_layer, ground_utterance, language_layer
+from .grounding import Grounding, gesture_layer, ground_instruction, language_layer
 from .recording import Recorder
 from .stream import Frame, likelihood_layer, quantise
 
@@ -98,10 +99,12 @@ class Session:
         perception_pool: Executor,
         settings: LoopSettings | None = None,
         seed: int = 0,
+        perception: PerceptionSettings | None = None,
     ) -> None:
         self.world = world
         self.config = config
         self.settings = settings or LoopSettings()
+        self.perception = perception or PerceptionSettings.from_env()
         self.robot_kind = robot_kind
         self.recorder = recorder
         self._robot_factory = robot_factory
@@ -223,16 +226,29 @@ class Session:
 
     # --- human input ----------------------------------------------------------------------
     async def instruct(self, text: str) -> Grounding:
-        """A typed or transcribed instruction: kappa per object -> Eq. 5 -> the belief."""
+        """A typed or transcribed instruction: kappa per scene object and per Set-of-Marks mark of
+        the robot's latest camera frames -> kappa per cell -> Eq. 5 -> the belief."""
+        try:
+            look, problem = await self._latest_look(), None
+        except (RobotError, SessionError) as exc:  # no frames: the objects' kappa still grounds it
+            look, problem = None, f"no camera frame: {exc}"
         loop = asyncio.get_running_loop()
         grounding = await loop.run_in_executor(
-            self._perception_pool, ground_utterance, self.world, text, self.settings.use_embeddings
+            self._perception_pool,
+            ground_instruction,
+            self.world,
+            text,
+            look,
+            self.settings.use_embeddings,
+            self.perception,
         )
+        if problem is not None:
+            grounding = replace(grounding, mark_error=problem)
         self.episode.instruction, self.episode.grounding = text, grounding
         await self._human_input(
             "language",
             language_layer(self.world, grounding, self.config),
-            {"text": text, "kappa": grounding.kappa, "grounder": grounding.grounder},
+            {"text": text, **grounding.to_json()},
         )
         return grounding
 
@@ -249,9 +265,7 @@ class Session:
 
     async def latest_camera_pose(self) -> np.ndarray:
         """The map_T_camera of the robot's camera now (looking if it has not looked yet)."""
-        look = self.episode.look
-        if look is None or not look.frames:
-            look = await asyncio.to_thread(self._robot().look)
+        look = await self._latest_look()
         if not look.frames:
             raise SessionError("the robot has no camera frame to place the gesture image in the map")
         return look.frames[0].map_T_camera
@@ -286,6 +300,7 @@ class Session:
             "found": ep.found,
             "instruction": ep.instruction,
             "grounder": ep.grounding.grounder if ep.grounding else None,
+            "marks": ep.grounding.marks_json() if ep.grounding else None,
             "solver": self.settings.solver,
             "plan": _plan_json(self.plan_stats),
             "error": ep.error,
@@ -326,6 +341,16 @@ class Session:
         if self.robot is None:
             raise SessionError("the robot is not connected")
         return self.robot
+
+    async def _latest_look(self) -> LookResult:
+        """The episode's latest look, or, before its first, the robot's camera frames now (kept as
+        the latest look, for the viewers; not a LOOK observation: the belief does not change)."""
+        look = self.episode.look
+        if look is None or not look.frames:
+            look = await asyncio.to_thread(self._robot().look)
+            if self.episode.look is None:
+                self.episode.look = look
+        return look
 
     def _halt(self) -> None:
         self._running.clear()

@@ -57,6 +57,16 @@ class Intrinsics:
         )
 
     @classmethod
+    def from_matrix(cls, k: np.ndarray, width: int, height: int) -> Intrinsics:
+        """Intrinsics from a 3x3 pinhole matrix K (as robots report it) and the frame's size."""
+        m = np.asarray(k, dtype=float)
+        if m.shape != (3, 3) or m[0, 0] <= 0 or m[1, 1] <= 0:
+            raise CameraError(
+                f"intrinsics: expected a 3x3 matrix K with positive focal lengths, got {m.tolist()}"
+            )
+        return cls(float(m[0, 0]), float(m[1, 1]), float(m[0, 2]), float(m[1, 2]), int(width), int(height))
+
+    @classmethod
     def load(cls, path: str | Path) -> Intrinsics:
         return cls.from_dict(_read_json(path), source=str(path))
 

@@ -95,9 +95,13 @@ def draw_pointing(
 
 
 def draw_marks(
-    rgb: np.ndarray, boxes: Sequence[tuple[int, int, int, int]], highlight: int | None = None
+    rgb: np.ndarray,
+    boxes: Sequence[tuple[int, int, int, int]],
+    highlight: int | None = None,
+    captions: Sequence[str] | None = None,
 ) -> np.ndarray:
-    """Set-of-Marks: each box outlined and numbered 1..N at its centre; `highlight` (a number) in green."""
+    """Set-of-Marks: each box outlined and numbered 1..N at its centre; `highlight` (a number) in
+    green; `captions` (e.g. each mark's kappa) written small above the boxes, in their colour."""
     import cv2
 
     out = rgb.copy()
@@ -111,6 +115,10 @@ def draw_marks(
             out, (cx - w // 2 - 3, cy - h // 2 - 4), (cx + w // 2 + 3, cy + h // 2 + 4), (0, 0, 0), -1
         )
         cv2.putText(out, label, (cx - w // 2, cy + h // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.6, COLOURS["mark"], 2)
+        if captions is not None:
+            corner = (x0, max(y0 - 5, 10))  # below the frame's top edge when the box touches it
+            cv2.putText(out, captions[number - 1], corner, cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3)
+            cv2.putText(out, captions[number - 1], corner, cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1)
     return out
 
 

@@ -150,7 +150,11 @@ class ChatGrounder:
             raise GroundingError(
                 f"chat grounder: {url} answered HTTP {response.status_code}: {response.text[:200]}"
             )
-        return parse_scores(response.json(), len(regions))
+        try:
+            answer = response.json()
+        except ValueError:
+            raise GroundingError(f"chat grounder: {url} answered with a body that is not JSON") from None
+        return parse_scores(answer, len(regions))
 
 
 def parse_scores(answer: Any, n_marks: int) -> np.ndarray:
@@ -196,6 +200,25 @@ def ground(
     )
 
 
+def ground_frame(
+    rgb: np.ndarray,
+    instruction: str,
+    grounder: Grounder,
+    k: np.ndarray,
+    map_T_camera: np.ndarray,
+    cell_size: float,
+    shape: tuple[int, int],
+    ocr: bool = True,
+) -> tuple[Grounding, np.ndarray]:
+    """Set-of-Marks on a robot's camera frame: its marks scored against the instruction (`ground`)
+    and the map cell under each (`mark_cells`), from the pinhole matrix K and T_map_cam."""
+    result = ground(rgb, instruction, grounder, ocr=ocr)
+    height, width = rgb.shape[:2]
+    intrinsics = Intrinsics.from_matrix(k, width, height)
+    cells = mark_cells(result.regions, intrinsics, CameraPose.from_matrix(map_T_camera), cell_size, shape)
+    return result, cells
+
+
 def mark_cells(
     regions: Sequence[Region],
     intrinsics: Intrinsics,
@@ -220,12 +243,13 @@ def kappa_by_cell(cells: np.ndarray, kappa: np.ndarray) -> dict[int, float]:
     return out
 
 
-def make_grounder(kind: str, settings: PerceptionSettings) -> Grounder:
-    """'offline', 'chat' (needs a base URL), or 'auto': chat when a base URL is set, else offline."""
+def make_grounder(kind: str, settings: PerceptionSettings, embedder: Embedder | None = None) -> Grounder:
+    """'offline', 'chat' (needs a base URL), or 'auto': chat when a base URL is set, else offline
+    (which scores its descriptions with `embedder`, MiniLM by default)."""
     if kind == "auto":
         kind = "chat" if settings.vlm_base_url else "offline"
     if kind == "offline":
-        return OfflineGrounder()
+        return OfflineGrounder(embedder)
     if kind == "chat":
         if not settings.vlm_base_url:
             raise GroundingError("the chat grounder needs a base URL (LEGS_VLM_BASE_URL or --base-url)")

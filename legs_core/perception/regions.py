@@ -1,10 +1,14 @@
 """Region proposals and their descriptions, the first half of Set-of-Marks grounding.
 
 Offline default (`propose_regions`): the frame, shrunk to at most 320 pixels a side, is clustered
-by colour (k-means in CIE Lab); each connected component of one colour cluster that is neither
-tiny nor background-sized is a region, ranked by how much its colour stands out from a ring
-around it times how fully it fills its box (objects are compact, wall and floor fragments
-are not). SAM2 (`Sam2Proposer`) replaces this when the `sam2` package and weights are given.
+by colour (k-means in CIE Lab) and cut into the connected components of each colour cluster.
+Components that touch and whose colours differ by shading alone (`same_shade`) are joined, so
+that a shaded object, which k-means cuts into bands from its lit to its shadowed side, is one
+region whose box stands on the object's foot. Each joined group that is neither tiny nor
+background-sized is a region, coloured by its most chromatic pixels (the lit side) and ranked
+by how much it stands out from a ring around it times how fully it fills its box (objects are
+compact, wall and floor fragments are not). SAM2 (`Sam2Proposer`) replaces this when the `sam2`
+package and weights are given.
 
 `describe_regions` turns each region into the words an instruction uses: a colour name, a size,
 its place in the image and among the other regions, and any text OCR reads inside it.
@@ -23,6 +27,10 @@ import numpy as np
 
 WORK_SIDE = 320  # pixels: the long side proposals are computed at
 OCR_SIDE = 640  # pixels: the long side OCR's text detector works at
+# two colour clusters are shades of one colour (`same_shade`) within these
+SHADE_HUE_DEG = 15.0  # CIE Lab hue angle apart, degrees
+SHADE_SATURATION_RATIO = 1.4  # the larger C* / (L* + 16) over the smaller
+SHADE_MIN_SATURATION = 0.25  # below this a colour counts as grey (the sky's blue-grey is 0.16)
 
 
 class RegionError(ValueError):
@@ -31,7 +39,8 @@ class RegionError(ValueError):
 
 @dataclass(frozen=True)
 class Region:
-    """A candidate object: its box in pixels (x0, y0, x1, y1), area in pixels, mean colour."""
+    """A candidate object: its box in pixels (x0, y0, x1, y1), area in pixels, and its colour
+    (the offline proposer's: the mean of its most chromatic pixels; SAM2's: the mask's mean)."""
 
     box: tuple[int, int, int, int]
     area: float
@@ -58,7 +67,8 @@ def propose_regions(
     min_area: float = 0.0005,
     max_area: float = 0.25,
 ) -> list[Region]:
-    """Colour-cluster components (module docstring); areas are fractions of the frame."""
+    """Colour-cluster components joined across shading (module docstring); areas are fractions of
+    the frame."""
     import cv2
 
     height, width = rgb.shape[:2]
@@ -71,50 +81,116 @@ def propose_regions(
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 8, 1.0)
     cv2.setRNGSeed(0)
     _, labels, centres = cv2.kmeans(lab, clusters, None, criteria, 1, cv2.KMEANS_PP_CENTERS)  # type: ignore[call-overload]
-    labels = labels.reshape(small.shape[:2])
-    n_pixels = labels.size
-    kernel = np.ones((3, 3), np.uint8)
-    regions = []
-    for k in range(clusters):
-        mask = cv2.morphologyEx((labels == k).astype(np.uint8), cv2.MORPH_OPEN, kernel)
-        count, comp, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        for i in range(1, count):
-            x, y, w, h, area = stats[i]
-            if not min_area * n_pixels <= area <= max_area * n_pixels:
-                continue
-            regions.append(_component_region(small, lab, comp == i, (x, y, w, h), area, scale, centres[k]))
+    components, cluster_of = _components(labels.reshape(small.shape[:2]), clusters)
+    groups = _join_shades(components, cluster_of, centres)
+    sizes = np.bincount(groups[groups >= 0])
+    kept = np.flatnonzero((sizes >= min_area * labels.size) & (sizes <= max_area * labels.size))
+    regions = [_group_region(small, lab, groups == g, scale) for g in kept]
     regions.sort(key=lambda r: -r.score)
     return _suppress(regions)[:max_regions]
 
 
-def _component_region(
-    small: np.ndarray,
-    lab: np.ndarray,
-    mask: np.ndarray,
-    xywh: tuple[int, int, int, int],
-    area: float,
-    scale: float,
-    centre: np.ndarray,
-) -> Region:
-    """A component as a Region in full-frame pixels, scored by Lab contrast with its 4-pixel ring."""
+def _components(labels: np.ndarray, clusters: int) -> tuple[np.ndarray, np.ndarray]:
+    """Connected components of each colour cluster after a 3x3 opening (which drops specks and
+    one-pixel seams): an (H, W) component index, -1 where opening removed the pixel, and the
+    cluster of each component."""
     import cv2
 
-    x, y, w, h = (int(v) for v in xywh)
+    kernel = np.ones((3, 3), np.uint8)
+    components = np.full(labels.shape, -1, np.int32)
+    cluster_of: list[int] = []
+    for k in range(clusters):
+        mask = cv2.morphologyEx((labels == k).astype(np.uint8), cv2.MORPH_OPEN, kernel)
+        count, comp = cv2.connectedComponents(mask, connectivity=8)
+        inside = comp > 0
+        components[inside] = comp[inside] - 1 + len(cluster_of)
+        cluster_of += [k] * (count - 1)
+    return components, np.array(cluster_of, dtype=int)
+
+
+def _join_shades(components: np.ndarray, cluster_of: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(H, W) group index: touching components whose clusters are shades of one colour join one
+    group, so the lit and the shadowed side of an object give one region (union-find)."""
+    pairs = _touching(components)
+    pairs = pairs[same_shade(centres)[cluster_of[pairs[:, 0]], cluster_of[pairs[:, 1]]]]
+    parent = np.arange(len(cluster_of))
+    for a, b in pairs.tolist():
+        parent[_root(parent, a)] = _root(parent, b)
+    roots = np.array([_root(parent, i) for i in range(len(parent))], dtype=np.int32)
+    return np.where(components >= 0, roots[np.maximum(components, 0)], -1)
+
+
+def _root(parent: np.ndarray, i: int) -> int:
+    """The representative of `i`'s set in the union-find forest `parent` (halving its path)."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = int(parent[i])
+    return i
+
+
+def _touching(components: np.ndarray, reach: int = 3) -> np.ndarray:
+    """(M, 2) distinct pairs of components with pixels at most `reach` apart along a row or a
+    column (bridging the seams that the opening removed)."""
+    found = [np.zeros((0, 2), np.int32)]
+    for d in range(1, reach + 1):
+        for a, b in ((components[:, :-d], components[:, d:]), (components[:-d], components[d:])):
+            keep = (a >= 0) & (b >= 0) & (a != b)
+            found.append(np.stack([a[keep], b[keep]], axis=1))
+    return np.unique(np.sort(np.concatenate(found), axis=1), axis=0)
+
+
+def same_shade(lab8: np.ndarray) -> np.ndarray:
+    """(K, K) bool: which of K OpenCV 8-bit Lab colours differ by shading alone.
+
+    Less light on a surface scales its linear RGB, which keeps its CIE Lab hue and its
+    saturation C* / (L* + 16) (C* and L* + 16 both scale with the cube root of the light), so
+    shades agree on both. Colours too grey to have a hue (floors, walls, sky) are never joined."""
+    lightness, a, b = lab8[:, 0] / 2.55, lab8[:, 1] - 128.0, lab8[:, 2] - 128.0
+    saturation = np.hypot(a, b) / (lightness + 16.0)
+    hue = np.arctan2(b, a)
+    hue_gap = np.abs(np.angle(np.exp(1j * np.subtract.outer(hue, hue))))
+    log_saturation = np.log(np.maximum(saturation, 1e-6))
+    chromatic = saturation >= SHADE_MIN_SATURATION
+    return (
+        np.logical_and.outer(chromatic, chromatic)
+        & (hue_gap <= np.radians(SHADE_HUE_DEG))
+        & (np.abs(np.subtract.outer(log_saturation, log_saturation)) <= np.log(SHADE_SATURATION_RATIO))
+    )
+
+
+def _group_region(small: np.ndarray, lab: np.ndarray, mask: np.ndarray, scale: float) -> Region:
+    """A group as a Region in full-frame pixels, scored by its Lab contrast with a 4-pixel ring
+    times how fully it fills its box, coloured by its most chromatic part (`_dominant_rgb`)."""
+    import cv2
+
+    lab_image = lab.reshape(*mask.shape, 3)
+    ys, xs = np.nonzero(mask)
+    x, y, w, h = int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1, int(np.ptp(ys)) + 1
     pad = 4
     y0, y1, x0, x1 = max(y - pad, 0), y + h + pad, max(x - pad, 0), x + w + pad
-    crop = mask[y0:y1, x0:x1].astype(np.uint8)
-    ring = cv2.dilate(crop, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)).astype(bool) & ~crop.astype(bool)
-    lab_crop = lab.reshape(*mask.shape, 3)[y0:y1, x0:x1]
-    contrast = float(np.linalg.norm(lab_crop[ring].mean(axis=0) - centre)) if ring.any() else 0.0
-    fill = area / float(w * h)  # compact objects fill their box; fragments of walls and floors do not
-    mean_rgb = small[mask].mean(axis=0)
+    crop = mask[y0:y1, x0:x1]
+    ring = (
+        cv2.dilate(crop.astype(np.uint8), np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)).astype(bool) & ~crop
+    )
+    inside = lab_image[ys, xs]
+    contrast = (
+        float(np.linalg.norm(lab_image[y0:y1, x0:x1][ring].mean(axis=0) - inside.mean(axis=0)))
+        if ring.any()
+        else 0.0
+    )
+    fill = len(xs) / float(w * h)  # compact objects fill their box; fragments of walls and floors do not
     box = (int(x / scale), int(y / scale), int(np.ceil((x + w) / scale)), int(np.ceil((y + h) / scale)))
     return Region(
-        box,
-        float(area / scale**2),
-        (float(mean_rgb[0]), float(mean_rgb[1]), float(mean_rgb[2])),
-        float(contrast * fill),
+        box, float(len(xs) / scale**2), _dominant_rgb(small[ys, xs], inside), float(contrast * fill)
     )
+
+
+def _dominant_rgb(rgb: np.ndarray, lab8: np.ndarray) -> tuple[float, float, float]:
+    """Mean RGB of a region's most chromatic quarter of pixels: the lit side of a shaded object
+    shows its colour, its shadow only a darker one, and blurred edges none."""
+    chroma = np.hypot(lab8[:, 1] - 128.0, lab8[:, 2] - 128.0)
+    mean = rgb[chroma >= np.quantile(chroma, 0.75)].mean(axis=0)
+    return float(mean[0]), float(mean[1]), float(mean[2])
 
 
 def _suppress(regions: Sequence[Region], max_iou: float = 0.6) -> list[Region]:
@@ -228,8 +304,8 @@ def colour_name(rgb: Sequence[float]) -> str:
         return "black"
     if s < 0.2:
         return "white" if v > 0.8 else "gray"
-    if (hue < 40 or hue >= 345) and v < 0.55:
-        return "brown"
+    if v < 0.55 and (15 <= hue < 40 or ((hue < 15 or hue >= 345) and s < 0.6)):
+        return "brown"  # a dark orange, or a greyish dark red; a deep dark red is still red
     bins = (
         (15, "red"),
         (40, "orange"),

@@ -19,10 +19,13 @@ from .deps import Operator, SessionDep
 router = APIRouter(prefix="/api", tags=["input"], dependencies=[Operator])
 
 
-@router.post("/instruction", summary="A typed instruction, grounded against the scene's objects")
+@router.post(
+    "/instruction",
+    summary="A typed instruction, grounded against the scene's objects and the robot's camera frames",
+)
 async def instruction(body: Instruction, session: SessionDep) -> GroundingOut:
     grounding = await session.instruct(body.text)
-    return GroundingOut(text=body.text, kappa=grounding.kappa, grounder=grounding.grounder)
+    return GroundingOut(text=body.text, **grounding.to_json())
 
 
 @router.post("/speech", summary="A spoken instruction (audio upload): transcribed, then grounded")
@@ -37,7 +40,7 @@ async def speech(request: Request, session: SessionDep, file: Annotated[UploadFi
     if not text:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, "file: no words heard in the recording")
     grounding = await session.instruct(text)
-    return SpeechOut(text=text, transcript=text, kappa=grounding.kappa, grounder=grounding.grounder)
+    return SpeechOut(text=text, transcript=text, **grounding.to_json())
 
 
 @router.post("/gesture/ray", summary="A pointing ray drawn on the map: origin and direction in metres")

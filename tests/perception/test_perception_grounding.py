@@ -2,9 +2,6 @@
 
 import base64
 import json
-import threading
-from collections.abc import Iterator
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import cv2
@@ -25,7 +22,7 @@ from legs_core.perception.grounding import (
     parse_scores,
 )
 from legs_core.perception.grounding_eval import evaluate_grounding
-from legs_core.perception.regions import Region, colour_name, propose_regions
+from legs_core.perception.regions import Region, colour_name, propose_regions, same_shade
 
 BLUE, RED = (40, 70, 210), (210, 35, 35)
 
@@ -60,6 +57,17 @@ def test_proposals_find_each_object() -> None:
     assert len(blobs) == 5
 
 
+def test_shades_of_one_colour_join_and_other_colours_and_greys_do_not() -> None:
+    shadow = tuple(int(0.55 * c) for c in RED)  # SimRobot's darkest shading
+    orange, brown, pink = (240, 140, 30), (120, 80, 40), (240, 130, 180)
+    floor, darker_floor, sky = (205, 200, 190), (175, 170, 160), (170, 190, 215)
+    rgb = np.uint8([[RED, shadow, orange, brown, pink, BLUE, floor, darker_floor, sky]])
+    same = same_shade(cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB)[0].astype(np.float32))
+    assert same[0, 1] and same[1, 0]
+    assert not same[0, 2:].any() and not same[1, 2:].any()
+    assert not same[6:, 6:].any()  # a checkered floor stays in its squares, the sky apart
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_offline_grounder_picks_the_red_object_among_blue_ones_lexical(seed: int) -> None:
     rgb, red = red_among_blue(seed)
@@ -88,54 +96,6 @@ def test_offline_grounder_reads_text_with_ocr() -> None:
     assert "EXIT" in best.text.upper()
 
 
-class _FakeVLM(BaseHTTPRequestHandler):
-    """Speaks POST /v1/chat/completions; answers with the scores the test put on the server."""
-
-    def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        self.server.requests.append(
-            {"path": self.path, "auth": self.headers.get("Authorization"), "body": body}
-        )
-        status, content = self.server.reply
-        payload = {
-            "id": "cmpl-1",
-            "object": "chat.completion",
-            "model": body.get("model"),
-            "choices": [
-                {
-                    "index": 0,
-                    "finish_reason": "stop",
-                    "message": {"role": "assistant", "content": content, "refusal": None},
-                }
-            ],
-        }
-        data = json.dumps(payload if status == 200 else {"error": {"message": "overloaded"}}).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        self.end_headers()
-        self.wfile.write(data)
-
-    def log_message(self, *args) -> None:
-        pass
-
-
-@pytest.fixture
-def vlm_server() -> Iterator[ThreadingHTTPServer]:
-    server = ThreadingHTTPServer(("127.0.0.1", 0), _FakeVLM)
-    server.requests = []
-    server.reply = (200, json.dumps({"scores": [{"mark": 2, "score": 0.9}, {"mark": 1, "score": 0.2}]}))
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield server
-    server.shutdown()
-    server.server_close()
-
-
-def _base_url(server: ThreadingHTTPServer) -> str:
-    return f"http://127.0.0.1:{server.server_address[1]}/v1"
-
-
 def test_chat_grounder_sends_marked_image_and_reads_structured_scores(vlm_server) -> None:
     rgb = scene([((150, 380), BLUE), ((330, 380), RED), ((500, 380), BLUE)])
     regions = [
@@ -143,7 +103,7 @@ def test_chat_grounder_sends_marked_image_and_reads_structured_scores(vlm_server
         Region((304, 354, 356, 406), 2704.0, RED),
         Region((474, 354, 526, 406), 2704.0, BLUE),
     ]
-    grounder = ChatGrounder(_base_url(vlm_server), "gpt-4o", api_key="sk-test", timeout_s=10)
+    grounder = ChatGrounder(vlm_server.base_url, "gpt-4o", api_key="sk-test", timeout_s=10)
     result = ground(rgb, "the red cup", grounder, regions=regions, ocr=False)
     np.testing.assert_allclose(result.kappa, [0.2, 0.9, 0.0])  # mark 3 unscored -> 0
     assert result.best == 1
@@ -174,7 +134,7 @@ def test_chat_grounder_sends_marked_image_and_reads_structured_scores(vlm_server
 )
 def test_chat_grounder_errors_are_named(vlm_server, reply, message) -> None:
     vlm_server.reply = reply
-    grounder = ChatGrounder(_base_url(vlm_server), "m")
+    grounder = ChatGrounder(vlm_server.base_url, "m")
     region = Region((10, 10, 50, 50), 1600.0, RED)
     with pytest.raises(GroundingError, match=message):
         grounder.score(scene([]), [region], "the red cup")
@@ -205,7 +165,7 @@ def test_ground_command_with_the_chat_grounder(vlm_server, tmp_path: Path, capsy
             "--grounder",
             "chat",
             "--base-url",
-            _base_url(vlm_server),
+            vlm_server.base_url,
             "--no-ocr",
             "--json",
             "--annotate",

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from fastapi.testclient import TestClient
 
+from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import World, load_scene
 from robot_bridge import Robot, SimRobot, SimSettings
 from server.app import ServerSettings, create_app
@@ -13,6 +15,8 @@ from server.session import LoopSettings
 
 TOKEN = "test-operator-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
+# none of the developer's LEGS_* settings (a VLM URL would reach out); no OCR, which is slow to load
+PERCEPTION = dataclasses.replace(PerceptionSettings.from_env({}), ocr=False)
 
 
 def sim_robot(world: World) -> Robot:
@@ -28,6 +32,7 @@ def make_settings(tmp_path: Path, **loop: object) -> ServerSettings:
         database=tmp_path / "recordings.sqlite",
         loop=LoopSettings(**{"step_interval_s": 0.02, "use_embeddings": False, **loop}),  # type: ignore[arg-type]
         warm_embeddings=False,
+        perception=PERCEPTION,
     )
 
 
