@@ -16,7 +16,7 @@ from legs_core.experiments.runner import TrialSpec, execute, trial_seed
 from legs_core.experiments.scenarios import ENVIRONMENTS, entropy_scene, generate
 from legs_core.perception.embeddings import similarity
 from legs_core.sim import gym_env
-from legs_core.sim.human import CONDITIONS, instruct
+from legs_core.sim.human import CONDITIONS, instruct, instruction_ceiling
 
 QUICK = LegsConfig().replace(planner={"num_sims": 300})
 
@@ -92,6 +92,21 @@ def test_a_wrong_gesture_lowers_the_target_belief() -> None:
         assert belief.probabilities().flat[target] < prior.flat[target]
         pointed = world.cell_index(*world.object(ins.pointed_at).cell)
         assert belief.probabilities().flat[pointed] > prior.flat[pointed]
+
+
+def test_the_ceiling_is_a_fair_draw_without_words_and_zero_for_the_wrong_kind() -> None:
+    world = generate(ENVIRONMENTS["large-ambiguous"], np.random.default_rng(2))
+    rng = np.random.default_rng(0)
+    assert instruction_ceiling(world, instruct(world, "none", rng, QUICK, similarity), QUICK) == 0.25
+    wrong = instruct(world, "wrong_language", rng, QUICK, similarity)
+    assert instruction_ceiling(world, wrong, QUICK) == 0.0
+    ceilings = [
+        instruction_ceiling(
+            world, instruct(world, "gesture", np.random.default_rng(s), QUICK, similarity), QUICK
+        )
+        for s in range(20)
+    ]
+    assert set(ceilings) <= {0.0, 1.0} and np.mean(ceilings) > 0.25  # pointing beats a draw among four
 
 
 def test_multimodal_beats_no_input_on_ambiguous_scenes() -> None:

@@ -16,7 +16,7 @@ from ..belief import HistogramBelief, entropy, uniform_prior
 from ..config import LegsConfig
 from ..domain import Action, pack_pose
 from ..observation import FanSensor, LookalikeMap, fuse
-from ..sim.human import CONDITIONS, Similarity, instruct
+from ..sim.human import CONDITIONS, Similarity, instruct, instruction_ceiling
 from ..world import World, load_scene
 from . import report
 from .runner import EXECUTORS, TrialSpec, execute, trial_seed
@@ -163,6 +163,7 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 extra = {
                     "utterance": instruction.utterance or "",
                     "gesture_error_deg": _gesture_error(world, instruction),
+                    "ceiling": instruction_ceiling(world, instruction, run.config),
                 }
                 specs.append(
                     TrialSpec(
@@ -181,7 +182,10 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 )
     rows = execute(specs, run.workers, run.executor, run.address)
     by_condition = report.group_rows(rows, ["condition"])
-    body = [[c, *_cells(by_condition[(c,)]), *(f"{v:g}" for v in PAPER_TABLE4[c])] for c in PAPER_TABLE4]
+    body = [
+        [c, *_cells(by_condition[(c,)]), _ceiling(by_condition[(c,)]), *(f"{v:g}" for v in PAPER_TABLE4[c])]
+        for c in PAPER_TABLE4
+    ]
     success = {c: report.estimate([r["success"] for r in by_condition[(c,)]]).mean for c in CONDITIONS}
     errors = [r["gesture_error_deg"] for r in rows if r["gesture_error_deg"] is not None]
     checks = [
@@ -205,11 +209,24 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
             f"measured angular error {np.mean(errors):.1f} deg mean (paper: 14.4)."
             if errors
             else "",
-            ["Condition", "Success", "Steps", "Time [s]", "Paper success", "Paper steps", "Paper time [s]"],
+            [
+                "Condition",
+                "Success",
+                "Steps",
+                "Time [s]",
+                "Ceiling",
+                "Paper success",
+                "Paper steps",
+                "Paper time [s]",
+            ],
             body,
             checks,
             run,
         )
+        + "\n\nCeiling: the success of a robot that has seen every object and tells look-alikes apart "
+        "by the instruction alone (`sim.human.instruction_ceiling`); a robot that reads the instruction "
+        "through the same likelihoods cannot beat it on average, "
+        "so it bounds what search can add and shows what the instruction leaves open.\n"
         + "\n\n## Success by environment\n\n"
         + per_env
         + "\n\n![success](success_by_environment.png)\n"
@@ -279,6 +296,10 @@ def _cells(rows: list[dict[str, Any]]) -> list[str]:
     return [str(report.estimate([r[k] for r in rows])) for k in ("success", "steps", "seconds")]
 
 
+def _ceiling(rows: list[dict[str, Any]]) -> str:
+    return f"{np.mean([r['ceiling'] for r in rows]):.3f}"
+
+
 def _gesture_error(world: World, instruction: Any) -> float | None:
     """Angle in degrees between the cone's axis and the ray to the object pointed at."""
     if instruction.cone is None:
@@ -293,10 +314,17 @@ def _gesture_error(world: World, instruction: Any) -> float | None:
 
 
 def _per_environment_table(rows: list[dict[str, Any]]) -> str:
+    """Success per condition and environment, the ceiling in brackets."""
     envs = list(dict.fromkeys(r["environment"] for r in rows))
     groups = report.group_rows(rows, ["condition", "environment"])
     body = [
-        [c, *(f"{report.estimate([r['success'] for r in groups[(c, e)]]).mean:.2f}" for e in envs)]
+        [
+            c,
+            *(
+                f"{report.estimate([r['success'] for r in g]).mean:.2f} ({_ceiling(g)})"
+                for g in (groups[(c, e)] for e in envs)
+            ),
+        ]
         for c in CONDITIONS
     ]
     return report.markdown_table(["Condition", *envs], body)

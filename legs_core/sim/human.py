@@ -93,6 +93,23 @@ class Instruction:
         return [fuse(config.fusion, gesture=gesture, language=language)]
 
 
+def instruction_ceiling(world: World, instruction: Instruction, config: LegsConfig) -> float:
+    """The success of a robot that has seen every object but can tell look-alikes apart only by
+    the instruction: it names the look-alike of the sought kind that the instruction favours (a
+    tie is a fair draw among the tied). No planner does better on average; 0 when the words send
+    the detector after another kind of object."""
+    assert world.target is not None
+    sought = instruction.described or world.target
+    candidates = world.lookalikes(sought)
+    if world.target not in {o.id for o in candidates}:
+        return 0.0
+    logliks = instruction.logliks(world, config)
+    scores = np.array([logliks[0][o.cell[1], o.cell[0]] if logliks else 0.0 for o in candidates], dtype=float)
+    best = np.flatnonzero(scores >= scores.max() - 1e-9)
+    ids = [candidates[i].id for i in best]
+    return 1.0 / len(ids) if world.target in ids else 0.0
+
+
 def description(obj: SceneObject) -> str:
     """The phrase a grounder scores: colour, category and where it stands."""
     return f"{obj.description} on the {obj.place}"
