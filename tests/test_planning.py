@@ -114,3 +114,32 @@ def test_seeded_planning_is_reproducible(config) -> None:
         planner.plan(belief, pose)
         runs.append(planner.stats.action_visits)
     assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+def test_tree_planners_name_a_best_guess_once_looking_is_exhausted(planner_cls, kind, config) -> None:
+    """Three identical cups splitting the belief and every cell looked at: FIND at 1/3 is worth
+    less to the search than wandering on, but looking cannot settle more, so the robot goes to
+    the likeliest cup and names it."""
+    cups = [(4, 2), (0, 0), (2, 4)]
+    world = corridor(width=5, height=5, robot=(2, 2, 0))
+    model = PlanningModel.build(world, config)
+    prior = np.zeros(world.shape)
+    for x, y in cups:
+        prior[y, x] = 1 / 3
+    rng = np.random.default_rng(0)
+    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
+    planner = planner_cls(model)
+    for pose in range(model.next_pose.shape[0]):  # a good look from everywhere
+        planner.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
+    pose = pack_pose(world, Pose(2, 1, 3))  # facing the wall, no cup in view
+    for _ in range(12):
+        action = planner.plan(belief, pose)
+        if action == Action.FIND:
+            break
+        assert action.is_move
+        pose = int(model.next_pose[pose, action])
+        planner.update(action, None, belief)
+    assert action == Action.FIND
+    probs = belief.probabilities().ravel()
+    assert probs[model.find_target(probs, pose)] == pytest.approx(probs.max())  # a likeliest cup

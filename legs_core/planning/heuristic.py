@@ -2,7 +2,8 @@
 
 Each step it takes the most likely cell it has not yet had a good look at (ties broken by the
 fewest primitives to get it into view; "a good look" means the cell was in the fan with
-P_v >= 0.5 during a LOOK). If the best cell in view reaches the find threshold it FINDs; if the goal
+P_v >= 0.5, or the best P_v any pose gives it, during a LOOK; a cell that no pose sees counts as
+looked). If the best cell in view reaches the find threshold it FINDs; if the goal
 is in view it LOOKs; otherwise it takes the first primitive of a shortest path to a pose that sees
 the goal. Once every cell has had its look, looking again cannot tell a look-alike from the target,
 so it goes to the most likely cell and FINDs it.
@@ -28,7 +29,10 @@ class BeliefHeuristic:
         self.stats = PlanStats()
         sensor = model.sensor
         self._viewers = viewing_poses(sensor.start, sensor.cells, sensor.p, model.world.n_cells, GOOD_LOOK)
-        self._looked = np.zeros(model.world.n_cells, dtype=bool)
+        best_p = np.zeros(model.world.n_cells)
+        np.maximum.at(best_p, sensor.cells, sensor.p)
+        self._good_look = np.minimum(GOOD_LOOK, best_p)  # as good a look as any pose gives the cell
+        self._looked = best_p == 0.0
 
     def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action:
         probs = belief.probabilities().ravel()
@@ -46,6 +50,29 @@ class BeliefHeuristic:
 
     def should_find(self, probs: np.ndarray, cell: int) -> bool:
         return bool(probs[cell] >= self.threshold)
+
+    def looked(self, cell: int) -> bool:
+        """Whether `cell` has had a good look."""
+        return bool(self._looked[cell])
+
+    def exhausted(self, probs: np.ndarray, mass: float) -> bool:
+        """Whether the cells that have not had a good look hold less than `mass` of the belief:
+        looking more can then only re-check objects already seen, which cannot tell a look-alike
+        from the target."""
+        return bool(probs[~self._looked].sum() < mass)
+
+    def commit(self, belief: Belief, pose: int) -> Action:
+        """Go to the likeliest cell and FIND it: the best guess, once looking has nothing left to
+        settle."""
+        probs = belief.probabilities().ravel()
+        in_view = self.model.find_target(probs, pose)
+        if in_view >= 0 and probs[in_view] >= probs.max() * (1 - 1e-9):
+            return Action.FIND
+        dist, first = first_moves(self.model.next_pose, pose)
+        goal, goal_pose = self._goal(probs, dist)
+        if goal < 0 or goal_pose == pose:
+            return Action.FIND
+        return Action(int(first[goal_pose]))
 
     def _goal(self, probs: np.ndarray, dist: np.ndarray) -> tuple[int, int]:
         """The most likely viewable cell and the nearest pose that views it."""
@@ -75,4 +102,4 @@ class BeliefHeuristic:
         """Remember which cells have had a good look."""
         if action == Action.LOOK and observation is not None:
             cells, p = self.model.sensor.fan(observation.pose)
-            self._looked[cells[p >= min(GOOD_LOOK, p.max(initial=0.0))]] = True
+            self._looked[cells[p >= self._good_look[cells]]] = True

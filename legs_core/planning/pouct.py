@@ -42,7 +42,7 @@ class TreeSearchPlanner:
         self._part = np.zeros((v if self.keep_particles else 1, k), dtype=np.int64)
         self._part_n = np.zeros(v, dtype=np.int64)
         self._root = -1
-        self._guide = BeliefHeuristic(model) if self.cfg.tie_margin > 0 else None
+        self._guide = BeliefHeuristic(model)
         sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
         self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
 
@@ -129,16 +129,32 @@ class TreeSearchPlanner:
         )
 
     def _best_action(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None) -> Action:
-        """The action of highest value; the belief heuristic's choice when it is within the tie
-        margin. Under a flat belief every direction looks alike to the search, and following its
-        noise step after step is a random walk; the heuristic commits to a goal instead."""
+        """The action of highest value, with three rules from the belief heuristic.
+
+        - Ties: within the tie margin the heuristic's action wins. Under a flat belief every
+          direction looks alike to the search, and following its noise step after step is a
+          random walk; the heuristic commits to a goal instead.
+        - No plan: when the best value is negative the search sees only costs ahead (no FIND
+          worth the risk within its horizon) and the heuristic's sweep toward the likeliest
+          cells not yet looked at takes over, unless it would FIND.
+        - Exhausted: once the cells that have not had a good look hold less than
+          `exhausted_mass`, the robot names its best guess (`BeliefHeuristic.commit`). With
+          rewards of +-100 a FIND at the belief that look-alikes leave (1/3 for three) is worth
+          less than searching on until the step limit, so the search would never name one;
+          the person asked for the object, and more looking cannot tell look-alikes apart.
+        """
+        probs = belief.probabilities().ravel()
+        if self._guide.exhausted(probs, self.cfg.exhausted_mass):
+            return self._guide.commit(belief, pose)
         visits = self._q_n[self._root]
         values = np.where(visits > 0, self._q_v[self._root], -np.inf)
         best = Action(int(np.argmax(values)))
-        if self._guide is None:
-            return best
         guided = self._guide.plan(belief, pose, lookalikes)
-        return guided if values[guided] >= values[best] - self.cfg.tie_margin else best
+        if values[best] < 0 and guided != Action.FIND:
+            return guided
+        if self.cfg.tie_margin > 0 and values[guided] >= values[best] - self.cfg.tie_margin:
+            return guided
+        return best
 
     def _record(self, sims: int, deepest: int, seconds: float) -> None:
         r = self._root
@@ -153,8 +169,7 @@ class TreeSearchPlanner:
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
         """Move the root to the child of (action, observation), or drop the tree if there is none."""
-        if self._guide is not None:
-            self._guide.update(action, observation, belief)
+        self._guide.update(action, observation, belief)
         if self._root < 0 or action == Action.FIND:
             self._root = -1
             return
