@@ -156,10 +156,11 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
         for t in range(run.trials):
             seed = trial_seed(run.seed, {"environment": env_name}, t)
             world = make(np.random.default_rng(seed))
+            # one human per scene across the conditions (sim.human: common random numbers)
+            human_seed = trial_seed(run.seed, {"environment": env_name, "human": "h"}, t)
             for condition in CONDITIONS:
                 group = {"environment": env_name, "condition": condition}
-                rng = np.random.default_rng(trial_seed(run.seed, group, t))
-                instruction = instruct(world, condition, rng, run.config, kappa)
+                instruction = instruct(world, condition, np.random.default_rng(human_seed), run.config, kappa)
                 extra = {
                     "utterance": instruction.utterance or "",
                     "gesture_error_deg": _gesture_error(world, instruction),

@@ -13,6 +13,12 @@ Language: an utterance names the category, optionally with the colour and where 
 stands; a synonym may replace the category and speech recognition may garble words (HumanConfig).
 kappa per object is the sentence-embedding similarity between the utterance and the object's
 description (legs_core.perception.embeddings: MiniLM offline, lexical without torch).
+
+`instruct` draws the distractors, the pointing and the words from three streams spawned from its
+generator, so that one seed gives one human across the conditions: the same pointing under gesture
+and multimodal, the same words under language and multimodal, the same distractors under the wrong
+and conflicted conditions. Comparisons between conditions are then paired (common random numbers)
+rather than confounded with luck of the draw.
 """
 
 from __future__ import annotations
@@ -129,7 +135,8 @@ def instruct(
     # words that are wrong describe something that looks different, when there is such a thing: a
     # look-alike's description differs from the target's only in where it stands
     different = [o for o in others if (o.category, o.attributes) != (target.category, target.attributes)]
-    order = [others[i] for i in rng.permutation(len(others))]
+    choice_rng, point_rng, speech_rng = rng.spawn(3)
+    order = [others[i] for i in choice_rng.permutation(len(others))]
     wrong_a = order[0] if order else target
     wrong_b = next((o for o in order if o in different and o is not wrong_a), wrong_a)
     point = {"gesture": target, "multimodal": target, "wrong_gesture": wrong_a, "conflicted": wrong_a}.get(
@@ -142,8 +149,8 @@ def instruct(
         "wrong_language": wrong_words,
         "conflicted": wrong_b,
     }.get(condition)
-    cone = None if point is None else pointing_cone(world, point, rng, config)
-    utterance = None if say is None else utter(say, rng, config)
+    cone = None if point is None else pointing_cone(world, point, point_rng, config)
+    utterance = None if say is None else utter(say, speech_rng, config)
     kappa = None
     if utterance is not None:
         scores = similarity(utterance, [description(o) for o in world.objects])
