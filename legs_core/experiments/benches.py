@@ -224,10 +224,10 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
             checks,
             run,
         )
-        + "\n\nCeiling: the success of a robot that has seen every object and tells look-alikes apart "
-        "by the instruction alone (`sim.human.instruction_ceiling`); a robot that reads the instruction "
-        "through the same likelihoods cannot beat it on average, "
-        "so it bounds what search can add and shows what the instruction leaves open. Words that "
+        + "\n\nCeiling: the success of a robot that has seen every object and names the look-alike of "
+        "the sought kind that the instruction favours (`sim.human.instruction_ceiling`). Following "
+        "the evidence, no search does better; a robot beats it only by naming a cell against the "
+        "evidence and being lucky. It shows what the instruction leaves open. Words that "
         "describe another kind of object send the detector after that kind, so wrong language and "
         "conflicted have a ceiling of 0 here (the paper's detector was not steered by the words): "
         "the first claim cannot hold between those two.\n"

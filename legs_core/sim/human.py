@@ -102,8 +102,9 @@ class Instruction:
 def instruction_ceiling(world: World, instruction: Instruction, config: LegsConfig) -> float:
     """The success of a robot that has seen every object but can tell look-alikes apart only by
     the instruction: it names the look-alike of the sought kind that the instruction favours (a
-    tie is a fair draw among the tied). No planner does better on average; 0 when the words send
-    the detector after another kind of object."""
+    tie is a fair draw among the tied): the best a search that follows the evidence can do (one
+    that names a cell against it may be lucky); 0 when the words send the detector after another
+    kind of object."""
     assert world.target is not None
     sought = instruction.described or world.target
     candidates = world.lookalikes(sought)
