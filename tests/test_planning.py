@@ -143,3 +143,33 @@ def test_tree_planners_name_a_best_guess_once_looking_is_exhausted(planner_cls, 
     assert action == Action.FIND
     probs = belief.probabilities().ravel()
     assert probs[model.find_target(probs, pose)] == pytest.approx(probs.max())  # a likeliest cup
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+def test_tree_planners_look_at_a_candidate_before_finding_past_it(planner_cls, kind, config) -> None:
+    """0.9 belief on a cell ahead that has had its look, 0.1 on one behind that has not: the robot
+    turns to look at the one behind before it names the one ahead."""
+    world = room()
+    model = PlanningModel.build(world, config)
+    prior = np.zeros(world.shape)
+    prior[2, 4], prior[2, 0] = 0.9, 0.1
+    rng = np.random.default_rng(0)
+    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
+    planner = planner_cls(model)
+    pose = pack_pose(world, world.robot)
+    planner.update(Action.LOOK, VisionObservation(pose, frozenset({world.cell_index(4, 2)})), belief)
+    ahead, behind, looked_behind = world.cell_index(4, 2), world.cell_index(0, 2), False
+    for _ in range(12):
+        action = planner.plan(belief, pose)
+        if action == Action.FIND:
+            break
+        if action == Action.LOOK:
+            in_view = model.sensor.fan(pose)[0]
+            looked_behind |= behind in in_view
+            seen = frozenset({ahead}) if ahead in in_view else frozenset()  # the object ahead
+            planner.update(action, VisionObservation(pose, seen), belief)
+        else:
+            pose = int(model.next_pose[pose, action])
+            planner.update(action, None, belief)
+    assert action == Action.FIND and looked_behind
+    assert model.find_target(belief.probabilities(), pose) == ahead

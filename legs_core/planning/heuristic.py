@@ -28,10 +28,10 @@ class BeliefHeuristic:
         self.threshold = model.config.planner.heuristic_find_threshold if threshold is None else threshold
         self.stats = PlanStats()
         sensor = model.sensor
-        self._viewers = viewing_poses(sensor.start, sensor.cells, sensor.p, model.world.n_cells, GOOD_LOOK)
         best_p = np.zeros(model.world.n_cells)
         np.maximum.at(best_p, sensor.cells, sensor.p)
         self._good_look = np.minimum(GOOD_LOOK, best_p)  # as good a look as any pose gives the cell
+        self._viewers = viewing_poses(sensor.start, sensor.cells, sensor.p, self._good_look)
         self._looked = best_p == 0.0
 
     def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action:
@@ -47,6 +47,24 @@ class BeliefHeuristic:
         if goal_pose == pose:
             return Action.FIND if self._looked[goal] else Action.LOOK
         return Action(int(first[goal_pose]))
+
+    def check_candidate(self, belief: Belief, pose: int, min_belief: float) -> Action | None:
+        """The next step toward a good look at the likeliest cell, after the likeliest of all, that
+        has not had one and holds at least `min_belief`; None when no such cell can be viewed
+        from a reachable pose."""
+        probs = belief.probabilities().ravel()
+        top = int(np.argmax(probs))
+        probs = np.where(self._looked, 0.0, probs)
+        probs[top] = 0.0
+        candidates = np.flatnonzero(probs >= min_belief)
+        if candidates.size == 0:
+            return None
+        dist, first = first_moves(self.model.next_pose, pose)
+        for cell in candidates[np.argsort(-probs[candidates], kind="stable")]:
+            viewer = self._nearest_viewer(int(cell), dist)
+            if viewer >= 0:
+                return Action.LOOK if viewer == pose else Action(int(first[viewer]))
+        return None
 
     def should_find(self, probs: np.ndarray, cell: int) -> bool:
         return bool(probs[cell] >= self.threshold)

@@ -31,16 +31,14 @@ def first_moves(next_pose, start):  # type: ignore[no-untyped-def]
 
 
 def viewing_poses(
-    fan_start: np.ndarray, fan_cells: np.ndarray, fan_p: np.ndarray, n_cells: int, min_p: float
+    fan_start: np.ndarray, fan_cells: np.ndarray, fan_p: np.ndarray, min_p: np.ndarray
 ) -> list[np.ndarray]:
-    """For every cell, the packed poses that see it with P_v >= min_p, or, where no pose does,
-    every pose whose fan contains it."""
+    """For every cell c, the packed poses that see it with P_v >= min_p[c]."""
     poses = np.repeat(np.arange(fan_start.size - 1), np.diff(fan_start))
     order = np.argsort(fan_cells, kind="stable")
-    bounds = np.searchsorted(fan_cells[order], np.arange(n_cells + 1))
+    bounds = np.searchsorted(fan_cells[order], np.arange(min_p.size + 1))
     out = []
-    for c in range(n_cells):
+    for c in range(min_p.size):
         entries = order[bounds[c] : bounds[c + 1]]
-        good = entries[fan_p[entries] >= min_p]
-        out.append(poses[good if good.size else entries])
+        out.append(poses[entries[fan_p[entries] >= min_p[c]]])
     return out

@@ -43,6 +43,7 @@ class TreeSearchPlanner:
         self._part_n = np.zeros(v, dtype=np.int64)
         self._root = -1
         self._guide = BeliefHeuristic(model)
+        self._checking = False  # a FIND waits while the robot takes a good look at a candidate
         sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
         self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
 
@@ -129,7 +130,7 @@ class TreeSearchPlanner:
         )
 
     def _best_action(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None) -> Action:
-        """The action of highest value, with three rules from the belief heuristic.
+        """The action of highest value, with four rules from the belief heuristic.
 
         - Ties: within the tie margin the heuristic's action wins. Under a flat belief every
           direction looks alike to the search, and following its noise step after step is a
@@ -142,6 +143,10 @@ class TreeSearchPlanner:
           rewards of +-100 a FIND at the belief that look-alikes leave (1/3 for three) is worth
           less than searching on until the step limit, so the search would never name one;
           the person asked for the object, and more looking cannot tell look-alikes apart.
+        - Check: FIND waits while a cell that has not had a good look holds `candidate_belief`;
+          the robot goes and looks at it first (`_check_before_find`). A look-alike seen from
+          close by outweighs a target that was only glimpsed at the edge of the fan, and naming
+          it then is the commonest wrong FIND.
         """
         probs = belief.probabilities().ravel()
         if self._guide.exhausted(probs, self.cfg.exhausted_mass):
@@ -152,9 +157,21 @@ class TreeSearchPlanner:
         guided = self._guide.plan(belief, pose, lookalikes)
         if values[best] < 0 and guided != Action.FIND:
             return guided
+        check = self._check_before_find(best, belief, pose)
+        if check is not None:
+            return check
         if self.cfg.tie_margin > 0 and values[guided] >= values[best] - self.cfg.tie_margin:
             return guided
         return best
+
+    def _check_before_find(self, best: Action, belief: Belief, pose: int) -> Action | None:
+        """The step toward a good look at a candidate the search would FIND past, kept up until
+        that look is taken (the search would turn back toward its FIND at every step)."""
+        if best != Action.FIND and not self._checking:
+            return None
+        check = self._guide.check_candidate(belief, pose, self.cfg.candidate_belief)
+        self._checking = check is not None
+        return check
 
     def _record(self, sims: int, deepest: int, seconds: float) -> None:
         r = self._root
