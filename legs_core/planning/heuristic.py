@@ -48,11 +48,10 @@ class BeliefHeuristic:
             return Action.FIND if self._looked[goal] else Action.LOOK
         return Action(int(first[goal_pose]))
 
-    def check_candidate(self, belief: Belief, pose: int, min_belief: float) -> Action | None:
+    def check_candidate(self, probs: np.ndarray, pose: int, min_belief: float) -> Action | None:
         """The next step toward a good look at the likeliest cell, after the likeliest of all, that
-        has not had one and holds at least `min_belief`; None when no such cell can be viewed
-        from a reachable pose."""
-        probs = belief.probabilities().ravel()
+        has not had one and holds at least `min_belief` of the flat belief `probs`; None when no
+        such cell can be viewed from a reachable pose."""
         top = int(np.argmax(probs))
         probs = np.where(self._looked, 0.0, probs)
         probs[top] = 0.0
@@ -79,10 +78,9 @@ class BeliefHeuristic:
         from the target."""
         return bool(probs[~self._looked].sum() < mass)
 
-    def commit(self, belief: Belief, pose: int) -> Action:
-        """Go to the likeliest cell and FIND it: the best guess, once looking has nothing left to
-        settle."""
-        probs = belief.probabilities().ravel()
+    def commit(self, probs: np.ndarray, pose: int) -> Action:
+        """Go to the likeliest cell of the flat belief `probs` and FIND it: the best guess, once
+        looking has nothing left to settle."""
         in_view = self.model.find_target(probs, pose)
         if in_view >= 0 and probs[in_view] >= probs.max() * (1 - 1e-9):
             return Action.FIND

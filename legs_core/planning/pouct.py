@@ -150,26 +150,26 @@ class TreeSearchPlanner:
         """
         probs = belief.probabilities().ravel()
         if self._guide.exhausted(probs, self.cfg.exhausted_mass):
-            return self._guide.commit(belief, pose)
+            return self._guide.commit(probs, pose)
         visits = self._q_n[self._root]
         values = np.where(visits > 0, self._q_v[self._root], -np.inf)
         best = Action(int(np.argmax(values)))
         guided = self._guide.plan(belief, pose, lookalikes)
         if values[best] < 0 and guided != Action.FIND:
             return guided
-        check = self._check_before_find(best, belief, pose)
+        check = self._check_before_find(best, probs, pose)
         if check is not None:
             return check
         if self.cfg.tie_margin > 0 and values[guided] >= values[best] - self.cfg.tie_margin:
             return guided
         return best
 
-    def _check_before_find(self, best: Action, belief: Belief, pose: int) -> Action | None:
+    def _check_before_find(self, best: Action, probs: np.ndarray, pose: int) -> Action | None:
         """The step toward a good look at a candidate the search would FIND past, kept up until
         that look is taken (the search would turn back toward its FIND at every step)."""
         if best != Action.FIND and not self._checking:
             return None
-        check = self._guide.check_candidate(belief, pose, self.cfg.candidate_belief)
+        check = self._guide.check_candidate(probs, pose, self.cfg.candidate_belief)
         self._checking = check is not None
         return check
 
