@@ -85,7 +85,8 @@ def _environments(
 
 
 def _max_steps(run: Run, name: str, default: int) -> int:
-    spec = ENVIRONMENTS.get(name)
+    """The environment's step limit, or `default` for a user's scene."""
+    spec = {**ENVIRONMENTS, SOLVER_ENVIRONMENT.name: SOLVER_ENVIRONMENT}.get(name)
     return spec.max_steps if spec and run.scene is None else default
 
 
@@ -108,7 +109,7 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
                     run.config.to_dict(),
                     solver,
                     belief,
-                    max_steps=SOLVER_ENVIRONMENT.max_steps if run.scene is None else 400,
+                    max_steps=_max_steps(run, env_name, 400),
                 )
             )
     rows = execute(specs, run.workers, run.executor, run.address)
