@@ -97,6 +97,7 @@ class PlannerConfig:
     tie_margin: float = 1.0  # PO-UCT/POMCP take the belief heuristic's action when within this of the best
     exhausted_mass: float = 0.05  # PO-UCT/POMCP name the likeliest cell once unlooked cells hold less
     candidate_belief: float = 0.05  # PO-UCT/POMCP FIND only once no unlooked cell holds this much
+    confirm_object: float = 0.999  # PO-UCT/POMCP FIND a cell only once it holds an object this surely
     leaf_value: bool = False  # value states cut off by the horizon by their distance to the target
     max_nodes: int = 400_000
     heuristic_find_threshold: float = 0.5  # belief heuristic: find when the best cell in view has this

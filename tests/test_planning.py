@@ -4,7 +4,7 @@ import pytest
 from legs_core.belief import HistogramBelief, ParticleBelief, uniform_prior
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
-from legs_core.observation import VisionObservation
+from legs_core.observation import LookalikeMap, VisionObservation, fuse
 from legs_core.planning import POMCP, POUCT, BeliefHeuristic, Greedy, PlanningModel
 from legs_core.world import Pose
 from tests.conftest import corridor
@@ -130,11 +130,15 @@ def test_tree_planners_name_a_best_guess_once_looking_is_exhausted(planner_cls, 
     rng = np.random.default_rng(0)
     belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
     planner = planner_cls(model)
-    for pose in range(model.next_pose.shape[0]):  # a good look from everywhere
-        planner.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
+    lookalikes = LookalikeMap(world, config.vision)
+    cup_cells = {world.cell_index(x, y) for x, y in cups}
+    for pose in range(model.next_pose.shape[0]):  # a good look from everywhere, each cup seen
+        seen = VisionObservation(pose, frozenset(cup_cells.intersection(model.sensor.fan(pose)[0].tolist())))
+        model.sensor.loglik(seen, lookalikes)
+        planner.update(Action.LOOK, seen, belief)
     pose = pack_pose(world, Pose(2, 1, 3))  # facing the wall, no cup in view
     for _ in range(12):
-        action = planner.plan(belief, pose)
+        action = planner.plan(belief, pose, lookalikes)
         if action == Action.FIND:
             break
         assert action.is_move
@@ -156,20 +160,63 @@ def test_tree_planners_look_at_a_candidate_before_finding_past_it(planner_cls, k
     rng = np.random.default_rng(0)
     belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
     planner = planner_cls(model)
+    lookalikes = LookalikeMap(world, config.vision)
     pose = pack_pose(world, world.robot)
-    planner.update(Action.LOOK, VisionObservation(pose, frozenset({world.cell_index(4, 2)})), belief)
     ahead, behind, looked_behind = world.cell_index(4, 2), world.cell_index(0, 2), False
+    first = VisionObservation(pose, frozenset({ahead}))
+    model.sensor.loglik(first, lookalikes)
+    planner.update(Action.LOOK, first, belief)
     for _ in range(12):
-        action = planner.plan(belief, pose)
+        action = planner.plan(belief, pose, lookalikes)
         if action == Action.FIND:
             break
         if action == Action.LOOK:
             in_view = model.sensor.fan(pose)[0]
             looked_behind |= behind in in_view
             seen = frozenset({ahead}) if ahead in in_view else frozenset()  # the object ahead
+            model.sensor.loglik(VisionObservation(pose, seen), lookalikes)
             planner.update(action, VisionObservation(pose, seen), belief)
         else:
             pose = int(model.next_pose[pose, action])
             planner.update(action, None, belief)
     assert action == Action.FIND and looked_behind
     assert model.find_target(belief.probabilities(), pose) == ahead
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+@pytest.mark.parametrize("real", [True, False])
+def test_tree_planners_look_again_before_naming_a_single_detection(planner_cls, kind, real, config) -> None:
+    """The target is somewhere in the robot's view (say the person pointed there) and one LOOK
+    reports it two cells ahead, which lifts that cell far above the rest; a false positive would
+    do the same, so the robot looks again first. A real object is seen again and named; a false
+    positive is not, and the robot does not name its cell."""
+    world = room()
+    model = PlanningModel.build(world, config)
+    pose, ahead = pack_pose(world, world.robot), world.cell_index(4, 2)
+    prior = np.zeros(world.n_cells)
+    prior[model.sensor.fan(pose)[0]] = 1.0
+    prior = prior.reshape(world.shape) / prior.sum()
+    rng = np.random.default_rng(0)
+    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
+    lookalikes = LookalikeMap(world, config.vision)
+    planner = planner_cls(model)
+
+    def look(detections: frozenset[int]) -> None:
+        observation = VisionObservation(pose, detections)
+        belief.update(Action.LOOK, fuse(config.fusion, vision=model.sensor.loglik(observation, lookalikes)))
+        planner.update(Action.LOOK, observation, belief)
+
+    look(frozenset({ahead}))
+    assert belief.probabilities().ravel()[ahead] > 0.8
+    assert planner.plan(belief, pose, lookalikes) == Action.LOOK
+    actions = []
+    for _ in range(6):
+        look(frozenset({ahead}) if real else frozenset())
+        actions.append(planner.plan(belief, pose, lookalikes))
+        if actions[-1] == Action.FIND or actions[-1].is_move:
+            break
+    probs = belief.probabilities()
+    if real:
+        assert actions[-1] == Action.FIND and model.find_target(probs, pose) == ahead
+    else:
+        assert Action.FIND not in actions and probs.ravel()[ahead] < 0.2

@@ -3,7 +3,7 @@
 from .fusion import fuse
 from .gesture import GestureCone, cell_points, gesture_cone, gesture_loglik
 from .language import kappa_map, language_loglik
-from .vision import FanSensor, LookalikeMap, VisionObservation
+from .vision import FanSensor, LookalikeMap, VisionObservation, object_probability
 
 __all__ = [
     "FanSensor",
@@ -16,4 +16,5 @@ __all__ = [
     "gesture_loglik",
     "kappa_map",
     "language_loglik",
+    "object_probability",
 ]

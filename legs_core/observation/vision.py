@@ -103,6 +103,13 @@ class LookalikeMap:
         self.occupancy = np.full(world.n_cells, lookalike_density(world, cfg))
 
 
+def object_probability(target_belief: float, occupancy: float) -> float:
+    """P(an object of the sought kind stands at a cell) = b + (1 - b) occ: the target is there, or
+    it is elsewhere and a look-alike is. It stays low after a false positive, where a real
+    object's next detections would have followed."""
+    return target_belief + (1.0 - target_belief) * occupancy
+
+
 def lookalike_density(world: World, cfg: VisionConfig) -> float:
     """rho: the prior chance that a free cell holds a look-alike, from how many a scene is expected
     to have; scale-free, so a 5x5 room and a 50x50 hall expect the same number."""

@@ -58,12 +58,20 @@ class BeliefHeuristic:
         candidates = np.flatnonzero(probs >= min_belief)
         if candidates.size == 0:
             return None
-        dist, first = first_moves(self.model.next_pose, pose)
         for cell in candidates[np.argsort(-probs[candidates], kind="stable")]:
-            viewer = self._nearest_viewer(int(cell), dist)
-            if viewer >= 0:
-                return Action.LOOK if viewer == pose else Action(int(first[viewer]))
+            step = self.look_at(int(cell), pose)
+            if step is not None:
+                return step
         return None
+
+    def look_at(self, cell: int, pose: int) -> Action | None:
+        """LOOK if `pose` is the nearest pose that gives `cell` a good look, else the first step
+        toward it; None when no reachable pose does."""
+        dist, first = first_moves(self.model.next_pose, pose)
+        viewer = self._nearest_viewer(cell, dist)
+        if viewer < 0:
+            return None
+        return Action.LOOK if viewer == pose else Action(int(first[viewer]))
 
     def should_find(self, probs: np.ndarray, cell: int) -> bool:
         return bool(probs[cell] >= self.threshold)

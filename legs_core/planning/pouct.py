@@ -11,7 +11,7 @@ import numpy as np
 from ..belief import Belief
 from ..config import PlannerConfig
 from ..domain import Action
-from ..observation import LookalikeMap, VisionObservation
+from ..observation import LookalikeMap, VisionObservation, object_probability
 from . import _search
 from .base import PlanningModel, PlanStats
 from .heuristic import BeliefHeuristic
@@ -149,6 +149,13 @@ class TreeSearchPlanner:
           it then is the commonest wrong FIND.
         """
         probs = belief.probabilities().ravel()
+        action = self._search_or_guide(belief, probs, pose, lookalikes)
+        confirm = self._confirm(probs, pose, lookalikes) if action == Action.FIND else None
+        return action if confirm is None else confirm
+
+    def _search_or_guide(
+        self, belief: Belief, probs: np.ndarray, pose: int, lookalikes: LookalikeMap | None
+    ) -> Action:
         if self._guide.exhausted(probs, self.cfg.exhausted_mass):
             return self._guide.commit(probs, pose)
         visits = self._q_n[self._root]
@@ -163,6 +170,17 @@ class TreeSearchPlanner:
         if self.cfg.tie_margin > 0 and values[guided] >= values[best] - self.cfg.tie_margin:
             return guided
         return best
+
+    def _confirm(self, probs: np.ndarray, pose: int, lookalikes: LookalikeMap | None) -> Action | None:
+        """The step toward another good look at the cell FIND would name, while that cell holds an
+        object less surely than `confirm_object`; None once it does (or no pose can look again)."""
+        cell = self.model.find_target(probs, pose)
+        if cell < 0:
+            return None
+        occ = self.model.sensor.lookalike_density if lookalikes is None else lookalikes.occupancy[cell]
+        if object_probability(float(probs[cell]), float(occ)) >= self.cfg.confirm_object:
+            return None
+        return self._guide.look_at(cell, pose)
 
     def _check_before_find(self, best: Action, probs: np.ndarray, pose: int) -> Action | None:
         """The step toward a good look at a candidate the search would FIND past, kept up until
