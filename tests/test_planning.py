@@ -220,3 +220,38 @@ def test_tree_planners_look_again_before_naming_a_single_detection(planner_cls, 
         assert actions[-1] == Action.FIND and model.find_target(probs, pose) == ahead
     else:
         assert Action.FIND not in actions and probs.ravel()[ahead] < 0.2
+
+
+@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+def test_tree_planners_walk_to_a_better_view_to_confirm_and_then_find(planner_cls, kind, config) -> None:
+    """The only detection of a likely cell came from the edge of the fan (P_v 0.29): the robot
+    walks to a pose that sees the cell well (three moves, the cell out of view on the way), looks
+    from there and only then names it, instead of turning back toward the FIND at every step."""
+    world = corridor(width=5, height=5, obstacles=((0, 2),), robot=(2, 1, 1))
+    model = PlanningModel.build(world, config)
+    pose, cell = pack_pose(world, world.robot), world.cell_index(0, 4)
+    cells, p = model.sensor.fan(pose)
+    assert 0.2 < p[cells == cell][0] < 0.5
+    prior = np.full(world.n_cells, 0.1 / (world.n_cells - 1))
+    prior[cell] = 0.9
+    rng = np.random.default_rng(0)
+    prior = prior.reshape(world.shape)
+    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
+    lookalikes = LookalikeMap(world, config.vision)
+    planner, looks = planner_cls(model), []
+    for step in range(12):
+        action = Action.LOOK if step == 0 else planner.plan(belief, pose, lookalikes)
+        if action == Action.FIND:
+            break
+        observation = None
+        if action == Action.LOOK:
+            cells, p = model.sensor.fan(pose)
+            seen = cell in cells
+            looks.append(float(p[cells == cell][0]) if seen else 0.0)
+            observation = VisionObservation(pose, frozenset({cell}) if seen else frozenset())
+            belief.update(action, fuse(config.fusion, vision=model.sensor.loglik(observation, lookalikes)))
+        else:
+            pose = int(model.next_pose[pose, action])
+        planner.update(action, observation, belief)
+    assert action == Action.FIND and model.find_target(belief.probabilities(), pose) == cell
+    assert len(looks) >= 2 and looks[-1] >= 0.5  # the confirming look was a good one

@@ -44,6 +44,7 @@ class TreeSearchPlanner:
         self._root = -1
         self._guide = BeliefHeuristic(model)
         self._checking = False  # a FIND waits while the robot takes a good look at a candidate
+        self._confirming = -1  # a FIND waits while the robot goes to look again at this cell
         sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
         self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
 
@@ -51,6 +52,7 @@ class TreeSearchPlanner:
         """Forget the tree (a new episode, or the belief was replaced)."""
         self._meta[:] = 0
         self._root = -1
+        self._checking, self._confirming = False, -1
 
     def _root_pool(self, belief: Belief) -> np.ndarray:
         return np.empty(0, dtype=np.int64)
@@ -149,8 +151,12 @@ class TreeSearchPlanner:
           it then is the commonest wrong FIND.
         """
         probs = belief.probabilities().ravel()
+        confirm = self._confirm(probs, pose, lookalikes, self._confirming)
+        if confirm is not None:
+            return confirm
         action = self._search_or_guide(belief, probs, pose, lookalikes)
-        confirm = self._confirm(probs, pose, lookalikes) if action == Action.FIND else None
+        if action == Action.FIND:
+            confirm = self._confirm(probs, pose, lookalikes, self.model.find_target(probs, pose))
         return action if confirm is None else confirm
 
     def _search_or_guide(
@@ -171,16 +177,22 @@ class TreeSearchPlanner:
             return guided
         return best
 
-    def _confirm(self, probs: np.ndarray, pose: int, lookalikes: LookalikeMap | None) -> Action | None:
-        """The step toward another good look at the cell FIND would name, while that cell holds an
-        object less surely than `confirm_object`; None once it does (or no pose can look again)."""
-        cell = self.model.find_target(probs, pose)
+    def _confirm(
+        self, probs: np.ndarray, pose: int, lookalikes: LookalikeMap | None, cell: int
+    ) -> Action | None:
+        """The step toward another good look at `cell` (the one FIND would name), kept up until
+        that LOOK, while the cell holds an object less surely than `confirm_object`; None once it
+        does, or when no pose can look again."""
+        self._confirming = -1
         if cell < 0:
             return None
         occ = self.model.sensor.lookalike_density if lookalikes is None else lookalikes.occupancy[cell]
         if object_probability(float(probs[cell]), float(occ)) >= self.cfg.confirm_object:
             return None
-        return self._guide.look_at(cell, pose)
+        step = self._guide.look_at(cell, pose)
+        if step is not None and step != Action.LOOK:
+            self._confirming = cell
+        return step
 
     def _check_before_find(self, best: Action, probs: np.ndarray, pose: int) -> Action | None:
         """The step toward a good look at a candidate the search would FIND past, kept up until
