@@ -132,7 +132,7 @@ class TreeSearchPlanner:
         )
 
     def _best_action(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None) -> Action:
-        """The action of highest value, with four rules from the belief heuristic.
+        """The action of highest value, with five rules from the belief heuristic.
 
         - Ties: within the tie margin the heuristic's action wins. Under a flat belief every
           direction looks alike to the search, and following its noise step after step is a
@@ -148,7 +148,12 @@ class TreeSearchPlanner:
         - Check: FIND waits while a cell that has not had a good look holds `candidate_belief`;
           the robot goes and looks at it first (`_check_before_find`). A look-alike seen from
           close by outweighs a target that was only glimpsed at the edge of the fan, and naming
-          it then is the commonest wrong FIND.
+          it then is the commonest wrong FIND among look-alikes.
+        - Confirm: whichever way a FIND comes, it waits until the cell it names holds an object
+          with probability `confirm_object` (`object_probability`); until then the robot walks
+          to the nearest pose that gives the cell a good look and looks again (`_confirm`).
+          One or two false positives on an empty cell score like a sighting, and were the
+          commonest wrong FIND without look-alikes; a real object's next LOOK sees it again.
         """
         probs = belief.probabilities().ravel()
         confirm = self._confirm(probs, pose, lookalikes, self._confirming)
