@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 from legs_core.belief import HistogramBelief, uniform_prior
 from legs_core.config import LegsConfig
 from legs_core.domain import Action
-from legs_core.experiments import benches
+from legs_core.experiments import benches, report
 from legs_core.experiments.runner import TrialSpec, execute, trial_seed
 from legs_core.experiments.scenarios import ENVIRONMENTS, entropy_scene, generate
 from legs_core.observation.gesture import angle_between
@@ -161,6 +161,20 @@ def test_entropy_bench_writes_its_report(tmp_path) -> None:
     assert json.loads((out / "config.json").read_text())["planner"]["num_sims"] == 300
 
 
+def test_paired_difference_pairs_rows_by_scene() -> None:
+    """Two conditions over four scenes: b succeeds where a does, and once more. Rows of other
+    conditions and scenes that only one condition ran are left out of the pairs."""
+    runs = {"a": [1, 0, 0, 1, 1], "b": [1, 1, 0, 1], "c": [0, 0, 0, 0]}
+    rows = [
+        {"condition": c, "environment": "small", "trial": t, "success": bool(v)}
+        for c, values in runs.items()
+        for t, v in enumerate(values)
+    ]
+    d = report.paired_difference(rows, "condition", "a", "b", ("environment", "trial"))
+    assert d.n == 4 and d.mean == pytest.approx(0.25)
+    assert d.half_width == pytest.approx(1.96 * np.std([0, 1, 0, 0], ddof=1) / 2)
+
+
 @pytest.mark.slow
 def test_modality_and_solver_benches_quick(tmp_path) -> None:
     assert benches.main("solvers", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
@@ -169,6 +183,7 @@ def test_modality_and_solver_benches_quick(tmp_path) -> None:
     assert "| histogram | pouct |" in (reports["solvers"] / "report.md").read_text()
     modality = (reports["modality"] / "report.md").read_text()
     assert "| multimodal |" in modality and "## Success by environment" in modality
+    assert "gesture < multimodal: multimodal - gesture = " in modality and "paired over" in modality
     assert (reports["modality"] / "success_by_environment.png").exists()
     assert (reports["modality"] / "belief_traces.png").exists()
 

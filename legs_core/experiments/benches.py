@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -190,19 +190,22 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
     ]
     success = {c: report.estimate([r["success"] for r in by_condition[(c,)]]).mean for c in CONDITIONS}
     errors = [r["gesture_error_deg"] for r in rows if r["gesture_error_deg"] is not None]
+    orderings = [
+        ("conflicted", ("wrong_gesture", "wrong_language")),
+        ("wrong_gesture", ("none",)),
+        ("wrong_language", ("none",)),
+        ("none", ("gesture", "language")),
+        ("gesture", ("multimodal",)),
+        ("language", ("multimodal",)),
+    ]
     checks = [
         (
-            "conflicted < wrong gesture, wrong language",
-            success["conflicted"] < min(success["wrong_gesture"], success["wrong_language"]),
-        ),
-        ("wrong inputs < none", max(success["wrong_gesture"], success["wrong_language"]) < success["none"]),
-        ("none < gesture and language", success["none"] < min(success["gesture"], success["language"])),
-        (
-            "gesture and language < multimodal",
-            max(success["gesture"], success["language"]) < success["multimodal"],
-        ),
-        ("multimodal >= 0.95 over the environments", success["multimodal"] >= 0.95),
+            f"{lower} < {' and '.join(higher)}: {_paired(rows, lower, higher)}",
+            all(success[lower] < success[h] for h in higher),
+        )
+        for lower, higher in orderings
     ]
+    checks.append(("multimodal >= 0.95 over the environments", success["multimodal"] >= 0.95))
     per_env = _per_environment_table(rows)
     text = (
         _report_text(
@@ -295,6 +298,17 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
 
 
 BENCHES = {"solvers": (solvers, 100, 10), "modality": (modality, 10, 2), "entropy": (entropy_ablation, 20, 3)}
+
+
+def _paired(rows: list[dict[str, Any]], lower: str, higher: Sequence[str]) -> str:
+    """The success differences behind an ordering claim, paired by scene and simulated human
+    (the same across conditions), each flagged when its 95% interval still contains 0."""
+    parts = []
+    for h in higher:
+        d = report.paired_difference(rows, "condition", lower, h, ("environment", "trial"))
+        unsettled = "" if abs(d.mean) > d.half_width else ", not settled at this count"
+        parts.append(f"{h} - {lower} = {d.mean:+.3f} ± {d.half_width:.3f}{unsettled}")
+    return "; ".join(parts) + f" (paired over {d.n} scenes)"
 
 
 def _cells(rows: list[dict[str, Any]]) -> list[str]:

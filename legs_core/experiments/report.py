@@ -43,6 +43,19 @@ def estimate(values: Sequence[float]) -> Estimate:
     return Estimate(float(x.mean()), float(half), int(x.size))
 
 
+def paired_difference(
+    rows: Sequence[dict[str, Any]], key: str, a: str, b: str, pair_by: Sequence[str], value: str = "success"
+) -> Estimate:
+    """value(b) - value(a) over the pairs of rows that share `pair_by` and differ in `key` (one
+    scene and one simulated human under two conditions, say): a paired comparison, far tighter
+    than two independent means when the pairs share their luck."""
+    pairs: dict[tuple[Any, ...], dict[str, float]] = {}
+    for row in rows:
+        if row[key] in (a, b):
+            pairs.setdefault(tuple(row[k] for k in pair_by), {})[row[key]] = float(row[value])
+    return estimate([p[b] - p[a] for p in pairs.values() if a in p and b in p])
+
+
 def group_rows(
     rows: Sequence[dict[str, Any]], keys: Sequence[str]
 ) -> dict[tuple[str, ...], list[dict[str, Any]]]:
