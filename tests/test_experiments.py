@@ -180,7 +180,8 @@ def test_modality_and_solver_benches_quick(tmp_path) -> None:
     assert benches.main("solvers", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
     assert benches.main("modality", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
     reports = {p.name.split("-")[0]: p for p in tmp_path.iterdir()}
-    assert "| histogram | pouct |" in (reports["solvers"] / "report.md").read_text()
+    solvers = (reports["solvers"] / "report.md").read_text()
+    assert "| histogram | pouct |" in solvers and "pouct - heuristic = " in solvers
     modality = (reports["modality"] / "report.md").read_text()
     assert "| multimodal |" in modality and "## Success by environment" in modality
     assert "gesture < multimodal: multimodal - gesture = " in modality and "paired over" in modality

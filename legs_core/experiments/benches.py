@@ -120,9 +120,12 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
         body.append([belief, solver, *_cells(g), *(f"{v:g}" for v in paper)])
     success = {k: report.estimate([r["success"] for r in v]).mean for k, v in groups.items()}
     best = max(success, key=success.__getitem__)
+    histogram = [r for r in rows if r["belief"] == "histogram"]
+    others = [name for b, name in PAPER_TABLE3 if b == "histogram" and name != "pouct"]
     checks = [
         (
-            "PO-UCT is the best solver with the histogram",
+            "PO-UCT is the best solver with the histogram: "
+            + "; ".join(_paired(histogram, name, ["pouct"], "solver", ["trial"]) for name in others),
             success[("histogram", "pouct")] >= max(v for k, v in success.items() if k[0] == "histogram"),
         ),
         ("PO-UCT (histogram) >= 0.96 success", success[("histogram", "pouct")] >= 0.96),
@@ -300,12 +303,18 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
 BENCHES = {"solvers": (solvers, 100, 10), "modality": (modality, 10, 2), "entropy": (entropy_ablation, 20, 3)}
 
 
-def _paired(rows: list[dict[str, Any]], lower: str, higher: Sequence[str]) -> str:
-    """The success differences behind an ordering claim, paired by scene and simulated human
-    (the same across conditions), each flagged when its 95% interval still contains 0."""
+def _paired(
+    rows: list[dict[str, Any]],
+    lower: str,
+    higher: Sequence[str],
+    key: str = "condition",
+    pair_by: Sequence[str] = ("environment", "trial"),
+) -> str:
+    """The success differences behind an ordering claim, paired by scene (and simulated human,
+    the same across conditions), each flagged when its 95% interval still contains 0."""
     parts = []
     for h in higher:
-        d = report.paired_difference(rows, "condition", lower, h, ("environment", "trial"))
+        d = report.paired_difference(rows, key, lower, h, pair_by)
         unsettled = "" if abs(d.mean) > d.half_width else ", not settled at this count"
         parts.append(f"{h} - {lower} = {d.mean:+.3f} ± {d.half_width:.3f}{unsettled}")
     return "; ".join(parts) + f" (paired over {d.n} scenes)"
