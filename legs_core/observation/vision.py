@@ -63,7 +63,7 @@ class FanSensor:
         without one, the prior density rho."""
         lo, hi = self.start[obs.pose], self.start[obs.pose + 1]
         cells, p = self.cells[lo:hi], self.p[lo:hi]
-        occ = self.lookalike_density if lookalikes is None else lookalikes.occupancy[cells]
+        occ = self.occupancy(cells, lookalikes)
         q = self.elsewhere(p, occ)
         seen = np.isin(cells, np.fromiter(obs.detections, dtype=np.int64, count=len(obs.detections)))
         ratio_log = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
@@ -72,6 +72,10 @@ class FanSensor:
         out = np.zeros(self.world.n_cells)
         out[cells] = ratio_log
         return out.reshape(self.world.shape)
+
+    def occupancy(self, cells: np.ndarray | int, lookalikes: LookalikeMap | None) -> np.ndarray | float:
+        """occ at `cells`: the map's, or the prior density rho without one."""
+        return self.lookalike_density if lookalikes is None else lookalikes.occupancy[cells]
 
     def elsewhere(self, p: np.ndarray, occ: np.ndarray | float) -> np.ndarray:
         """q: the chance of a detection at a visible cell that is not the target's."""

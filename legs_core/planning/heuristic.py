@@ -76,10 +76,6 @@ class BeliefHeuristic:
     def should_find(self, probs: np.ndarray, cell: int) -> bool:
         return bool(probs[cell] >= self.threshold)
 
-    def looked(self, cell: int) -> bool:
-        """Whether `cell` has had a good look."""
-        return bool(self._looked[cell])
-
     def exhausted(self, probs: np.ndarray, mass: float) -> bool:
         """Whether the cells that have not had a good look hold less than `mass` of the belief:
         looking more can then only re-check objects already seen, which cannot tell a look-alike

@@ -191,8 +191,8 @@ class TreeSearchPlanner:
         self._confirming = -1
         if cell < 0:
             return None
-        occ = self.model.sensor.lookalike_density if lookalikes is None else lookalikes.occupancy[cell]
-        if object_probability(float(probs[cell]), float(occ)) >= self.cfg.confirm_object:
+        occ = float(self.model.sensor.occupancy(cell, lookalikes))
+        if object_probability(float(probs[cell]), occ) >= self.cfg.confirm_object:
             return None
         step = self._guide.look_at(cell, pose)
         if step is not None and step != Action.LOOK:
