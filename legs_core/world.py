@@ -112,6 +112,15 @@ class World:
         ref = self.object(object_id)
         return [o for o in self.objects if o.category == ref.category and o.attributes == ref.attributes]
 
+    def detectable(self, kappa: Mapping[str, float] | None = None) -> list[SceneObject]:
+        """The objects a LOOK's detector fires on, given the words' kappa per object id: the
+        look-alikes of the object the words match best, as an open-vocabulary detector prompted with
+        what was said would; every object when nothing was said, for then the robot does not know
+        what kind of thing it is sent for."""
+        if not kappa:
+            return list(self.objects)
+        return self.lookalikes(max(kappa, key=kappa.__getitem__))
+
     def object_mask(self) -> np.ndarray:
         mask = np.zeros(self.shape, dtype=bool)
         for obj in self.objects:

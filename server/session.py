@@ -463,7 +463,7 @@ class Session:
         ]
         sought = self._sought()
         for d in ep.detections:
-            d["sought"] = d["cell"] is not None and (sought is None or d["object_id"] in sought)
+            d["sought"] = d["cell"] is not None and d["object_id"] in sought
         cells = {self.world.cell_index(*d["cell"]) for d in ep.detections if d["sought"]}
         observation = VisionObservation(pose, frozenset(cells))
         loglik = self.model.sensor.loglik(observation, ep.lookalikes)
@@ -477,14 +477,11 @@ class Session:
             {"modality": "vision", "detected_cells": sorted(cells), "detections": ep.detections},
         )
 
-    def _sought(self) -> set[str] | None:
-        """The objects a LOOK's detector fires on: the look-alikes (`World.lookalikes`) of the object
-        the instruction describes best, as in `legs_core.sim.episode`; None (any) before one."""
+    def _sought(self) -> set[str]:
+        """The objects a LOOK's detector fires on (`World.detectable`), as in `legs_core.sim.episode`:
+        the look-alikes of what the words describe best; any object before words."""
         grounding = self.episode.grounding
-        if grounding is None or not grounding.kappa:
-            return None
-        best = max(grounding.kappa, key=grounding.kappa.__getitem__)
-        return {o.id for o in self.world.lookalikes(best)}
+        return {o.id for o in self.world.detectable(grounding.kappa if grounding else None)}
 
     def _find(self) -> None:
         ep, world = self.episode, self.world

@@ -107,7 +107,8 @@ def test_a_wrong_gesture_lowers_the_target_belief() -> None:
 def test_the_ceiling_is_a_fair_draw_without_words_and_zero_for_the_wrong_kind() -> None:
     world = generate(ENVIRONMENTS["large-ambiguous"], np.random.default_rng(2))
     rng = np.random.default_rng(0)
-    assert instruction_ceiling(world, instruct(world, "none", rng, QUICK, similarity), QUICK) == 0.25
+    none = instruct(world, "none", rng, QUICK, similarity)
+    assert instruction_ceiling(world, none, QUICK) == 1 / len(world.objects)  # the detector fires on all
     wrong = instruct(world, "wrong_language", rng, QUICK, similarity)
     assert instruction_ceiling(world, wrong, QUICK) == 0.0
     ceilings = [
@@ -116,7 +117,7 @@ def test_the_ceiling_is_a_fair_draw_without_words_and_zero_for_the_wrong_kind() 
         )
         for s in range(20)
     ]
-    assert set(ceilings) <= {0.0, 1.0} and np.mean(ceilings) > 0.25  # pointing beats a draw among four
+    assert set(ceilings) <= {0.0, 1.0} and np.mean(ceilings) > 0.25  # pointing beats a fair draw
 
 
 def test_multimodal_beats_no_input_on_ambiguous_scenes() -> None:

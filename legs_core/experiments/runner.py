@@ -62,7 +62,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         rng,
         instructions,
         spec.max_steps,
-        spec.instruction.described if spec.instruction else None,
+        spec.instruction.detectable(world) if spec.instruction else None,
     )
     row: dict[str, Any] = {
         **spec.group,

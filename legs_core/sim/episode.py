@@ -2,12 +2,12 @@
 
 Human input (gesture, language) arrives as log-likelihood maps before the first step, the way an
 instruction precedes the search; vision arrives after every LOOK from the fan sensor drawn against
-the true objects. The robot's detector looks for the kind of object it is sent for (`sought`: the
-object the words describe, else the target), so it fires on that object and on its look-alikes
-(same category and attributes, `World.lookalikes`), never on other objects: telling look-alikes
-apart is what the human's words and pointing are for, and words that describe the wrong object
-send the detector after the wrong kind. The episode ends at FIND or after `max_steps` actions (a
-failure).
+the true objects. The detector fires on the objects in `detected` and on no others: an instruction's
+`Instruction.detectable` (the look-alikes of what the words describe best, every object without
+words), or by default the target's look-alikes (same category and attributes, `World.lookalikes`),
+a robot told exactly what kind of object to find. Telling the detected objects apart is what the
+human's words and pointing are for, and words that describe the wrong object send the detector
+after the wrong kind. The episode ends at FIND or after `max_steps` actions (a failure).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from ..config import LegsConfig
 from ..domain import Action, pack_pose, step_reward
 from ..observation import LookalikeMap, VisionObservation, fuse
 from ..planning import PLANNERS, Planner, PlanningModel
-from ..world import World
+from ..world import SceneObject, World
 
 BELIEFS = ("histogram", "particles")
 
@@ -69,7 +69,7 @@ def run_episode(
     rng: np.random.Generator,
     instructions: Sequence[np.ndarray] = (),
     max_steps: int = 200,
-    sought: str | None = None,
+    detected: Sequence[SceneObject] | None = None,
 ) -> EpisodeResult:
     """Run one episode on `model.world`, whose `target` must name the intended object."""
     world, cfg = model.world, model.config
@@ -77,7 +77,9 @@ def run_episode(
     if target is None:
         raise ValueError(f"scene {world.name!r} has no target: a simulated episode needs one")
     assert world.target is not None
-    object_cells = np.array([world.cell_index(*o.cell) for o in world.lookalikes(sought or world.target)])
+    if detected is None:
+        detected = world.lookalikes(world.target)
+    object_cells = np.array([world.cell_index(*o.cell) for o in detected])
     pose = pack_pose(world, world.robot)
     lookalikes = LookalikeMap(world, cfg.vision)
     for loglik in instructions:

@@ -71,9 +71,8 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         self.lookalikes = LookalikeMap(self.world, self.config.vision)
         for loglik in self.instruction.logliks(self.world, self.config):
             self.belief.update(Action.LOOK, loglik)
-        assert self.world.target is not None
         self._objects = np.array(
-            [self.world.cell_index(*o.cell) for o in self.world.lookalikes(self.world.target)]
+            [self.world.cell_index(*o.cell) for o in self.instruction.detectable(self.world)]
         )
         self.pose = pack_pose(self.world, self.world.robot)
         self.steps = 0

@@ -84,30 +84,32 @@ class Instruction:
     pointed_at: str | None = None
     utterance: str | None = None
     described: str | None = None
-    kappa_by_cell: dict[int, float] | None = None
+    kappa: dict[str, float] | None = None  # per object id
+
+    def detectable(self, world: World) -> list[SceneObject]:
+        """What the robot's detector fires on after this instruction (`World.detectable`)."""
+        return world.detectable(self.kappa)
 
     def logliks(self, world: World, config: LegsConfig) -> list[np.ndarray]:
         """The fused log-likelihood map of the instruction (Eq. 1), as a list of one or none."""
         gesture = None if self.cone is None else gesture_loglik(self.cone, cell_points(world), world.shape)
         language = None
-        if self.kappa_by_cell is not None:
-            language = language_loglik(
-                kappa_map(world.shape, self.kappa_by_cell, config.language), config.language
-            )
+        if self.kappa is not None:
+            by_cell = {world.cell_index(*world.object(oid).cell): k for oid, k in self.kappa.items()}
+            language = language_loglik(kappa_map(world.shape, by_cell, config.language), config.language)
         if gesture is None and language is None:
             return []
         return [fuse(config.fusion, gesture=gesture, language=language)]
 
 
 def instruction_ceiling(world: World, instruction: Instruction, config: LegsConfig) -> float:
-    """The success of a robot that has seen every object but can tell look-alikes apart only by
-    the instruction: it names the look-alike of the sought kind that the instruction favours (a
-    tie is a fair draw among the tied): the best a search that follows the evidence can do (one
-    that names a cell against it may be lucky); 0 when the words send the detector after another
-    kind of object."""
+    """The success of a robot that has seen every object its detector fires on but can tell them
+    apart only by the instruction: it names the one that the instruction favours (a tie is a fair
+    draw among the tied): the best a search that follows the evidence can do (one that names a
+    cell against it may be lucky); 0 when the words send the detector after another kind of
+    object."""
     assert world.target is not None
-    sought = instruction.described or world.target
-    candidates = world.lookalikes(sought)
+    candidates = instruction.detectable(world)
     if world.target not in {o.id for o in candidates}:
         return 0.0
     logliks = instruction.logliks(world, config)
@@ -155,7 +157,7 @@ def instruct(
     kappa = None
     if utterance is not None:
         scores = similarity(utterance, [description(o) for o in world.objects])
-        kappa = {world.cell_index(*o.cell): float(k) for o, k in zip(world.objects, scores, strict=True)}
+        kappa = {o.id: float(k) for o, k in zip(world.objects, scores, strict=True)}
     return Instruction(
         condition,
         cone,
