@@ -75,6 +75,8 @@ def test_each_condition_points_and_speaks_as_defined() -> None:
             assert ins.pointed_at == "target"
         if condition in ("language", "multimodal"):
             assert ins.described == "target"
+        if not speaks:  # told nothing, the robot cannot know what kind of object it is after
+            assert ins.detectable(world) == list(world.objects)
         if condition.startswith("wrong") or condition == "conflicted":
             assert "target" not in (ins.pointed_at, ins.described)
         if condition == "conflicted":

@@ -82,6 +82,20 @@ def test_shipped_scenes_load() -> None:
         assert world.target is not None and world.target_cell is not None
 
 
+def test_the_detector_fires_on_what_the_words_match_best_and_on_everything_without_words() -> None:
+    objects = [
+        {"id": "cup", "cell": [3, 2], "category": "cup", "attributes": {"color": "red"}},
+        {"id": "twin", "cell": [0, 2], "category": "cup", "attributes": {"color": "red"}},
+        {"id": "blue", "cell": [2, 0], "category": "cup", "attributes": {"color": "blue"}},
+        {"id": "book", "cell": [3, 0], "category": "book", "attributes": {"color": "red"}},
+    ]
+    world = World.from_dict({**VALID, "objects": objects})
+    assert world.detectable() == world.detectable({}) == list(world.objects)
+    best_cup = {"cup": 0.4, "twin": 0.3, "blue": 0.35, "book": 0.1}
+    assert [o.id for o in world.detectable(best_cup)] == ["cup", "twin"]  # not the blue cup
+    assert [o.id for o in world.detectable({"cup": 0.2, "book": 0.6})] == ["book"]
+
+
 def test_primitives_move_in_the_robot_frame() -> None:
     world = World.from_dict({**VALID, "obstacles": []})
     start = Pose(1, 1, 1)  # facing +y

@@ -231,13 +231,15 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
             checks,
             run,
         )
-        + "\n\nCeiling: the success of a robot that has seen every object and names the look-alike of "
-        "the sought kind that the instruction favours (`sim.human.instruction_ceiling`). Following "
-        "the evidence, no search does better; a robot beats it only by naming a cell against the "
-        "evidence and being lucky. It shows what the instruction leaves open. Words that "
-        "describe another kind of object send the detector after that kind, so wrong language and "
-        "conflicted have a ceiling of 0 here (the paper's detector was not steered by the words): "
-        "the first claim cannot hold between those two.\n"
+        + "\n\nCeiling: the success of a robot that has seen every object its detector fires on and "
+        "names the one the instruction favours (`sim.human.instruction_ceiling`). Following the "
+        "evidence, no search does better; a robot beats it only by naming a cell against the "
+        "evidence and being lucky. It shows what the instruction leaves open. The detector fires on "
+        "the look-alikes of what the words describe best, and on every object when nothing was said "
+        "(`World.detectable`): told nothing, the robot cannot know what kind of object it is after. "
+        "Words that describe another kind of object send the detector after that kind, so wrong "
+        "language and conflicted input almost never succeed here (the paper's detector was not "
+        "steered by the words): the first claim cannot hold between those two.\n"
         + "\n\n## Success by environment\n\n"
         + per_env
         + "\n\n![success](success_by_environment.png)\n"

@@ -12,7 +12,9 @@ different from the target when the scene has one.
 Language: an utterance names the category, optionally with the colour and where the object
 stands; a synonym may replace the category and speech recognition may garble words (HumanConfig).
 kappa per object is the sentence-embedding similarity between the utterance and the object's
-description (legs_core.perception.embeddings: MiniLM offline, lexical without torch).
+description (legs_core.perception.embeddings: MiniLM offline, lexical without torch). The words
+also say what the robot's detector looks for (`Instruction.detectable`): the look-alikes of the
+object they match best, or every object when nothing was said.
 
 `instruct` draws the distractors, the pointing and the words from three streams spawned from its
 generator, so that one seed gives one human across the conditions: the same pointing under gesture
