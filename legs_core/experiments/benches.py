@@ -258,7 +258,8 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
     sensor = FanSensor(world, cfg.vision)
     pose = pack_pose(world, world.robot)
     assert world.target is not None
-    lookalikes = np.array([world.cell_index(*o.cell) for o in world.lookalikes(world.target)])
+    # vision alone comes with no words, so its detector fires on every object (World.detectable)
+    objects = np.array([world.cell_index(*o.cell) for o in world.detectable()])
     rows = []
     for name, condition in ENTROPY_CONDITIONS.items():
         for t in range(run.trials):
@@ -268,9 +269,7 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
             curve = [entropy(belief.probabilities())]
             for _ in range(10):
                 if condition is None:
-                    loglik = fuse(
-                        cfg.fusion, vision=sensor.loglik(sensor.sample(pose, lookalikes, rng), seen)
-                    )
+                    loglik = fuse(cfg.fusion, vision=sensor.loglik(sensor.sample(pose, objects, rng), seen))
                 else:
                     (loglik,) = instruct(world, condition, rng, cfg, kappa).logliks(world, cfg)
                 belief.update(Action.LOOK, loglik)
@@ -287,10 +286,10 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
     text = (
         _report_text(
             "Entropy ablation: entropy reduction [%] after 10 LOOKs, no moves",
-            f"Scene `{world.name}` ({len(world.objects)} objects, {len(lookalikes)} look-alikes of the "
-            "target), "
-            f"{run.trials} trials per modality, seed {run.seed}. Each LOOK brings one fresh observation of "
-            "the modality: a detection sweep of the fan, a new utterance, or a new pointing gesture.",
+            f"Scene `{world.name}` ({len(world.objects)} objects, {len(world.lookalikes(world.target))} of "
+            f"them of the target's kind), {run.trials} trials per modality, seed {run.seed}. Each LOOK "
+            "brings one fresh observation of the modality: a detection sweep of the fan (which, with no "
+            "words, fires on every object), a new utterance, or a new pointing gesture.",
             ["Modality", "Entropy reduction [%]", "Paper [%]"],
             body,
             checks,
