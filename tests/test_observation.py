@@ -9,6 +9,7 @@ from legs_core.config import FusionConfig, GestureConfig, LanguageConfig, Vision
 from legs_core.domain import pack_pose
 from legs_core.observation import (
     FanSensor,
+    LookalikeMap,
     VisionObservation,
     cell_points,
     fuse,
@@ -80,6 +81,41 @@ def test_vision_loglik_is_the_detection_likelihood_ratio() -> None:
         expected = math.log(p / q) if cell == 2 else math.log((1 - p) / (1 - q))
         assert loglik[cell] == pytest.approx(expected)
     assert loglik[0] == 0 and loglik[5] == 0 and loglik[6] == 0  # outside the fan: no evidence
+
+
+def test_a_lookalike_map_adds_up_its_looks_into_one_likelihood() -> None:
+    """The LOOKs' logliks, each with the density it learned, sum to V(t) = log BF(t) -
+    log(1 + rho (BF(t) - 1)) at the final rho, BF(t) multiplying each LOOK's p / fp or
+    (1 - p) / (1 - fp)."""
+    world = corridor(width=7)
+    sensor = FanSensor(world, VISION)
+    seen = LookalikeMap(world, VISION)
+    pose = pack_pose(world, Pose(0, 0, 0))
+    looks = [{2}, {2, 4}, set()]
+    total = sum(sensor.loglik(VisionObservation(pose, frozenset(d)), seen).ravel() for d in looks)
+    fp, rho = VISION.false_positive, seen.density
+    for cell, r in zip((1, 2, 3, 4), (1, 2, 3, 4), strict=True):
+        p = eq4(0, r)
+        bf = math.prod(p / fp if cell in d else (1 - p) / (1 - fp) for d in looks)
+        assert total[cell] == pytest.approx(math.log(bf) - math.log(1 + rho * (bf - 1)))
+    assert total[[0, 5, 6]] == pytest.approx(0, abs=1e-12)  # never in view
+
+
+def test_the_lookalike_density_rises_with_a_second_object_seen_and_falls_with_one() -> None:
+    world = corridor(width=7)
+    sensor = FanSensor(world, VISION)
+    pose = pack_pose(world, Pose(0, 0, 0))
+    prior = LookalikeMap(world, VISION).density
+    assert prior == pytest.approx(VISION.expected_lookalikes / 7)
+    densities = {}
+    for detections in ({2}, {2, 3}):
+        seen = LookalikeMap(world, VISION)
+        for _ in range(3):
+            sensor.loglik(VisionObservation(pose, frozenset(detections)), seen)
+        assert (seen.occupancy[list(detections)] > 0.9).all()
+        densities[len(detections)] = seen.density
+    # one object and a swept room: the target alone; two: at least one look-alike, so rho rises
+    assert densities[1] < prior < densities[2]
 
 
 def test_vision_samples_detect_objects_at_the_eq4_rate(rng) -> None:

@@ -14,11 +14,13 @@ elsewhere; fp is the false-positive rate and occ(t) the probability that a look-
 Cells outside the fan: ratio 1. This is Eq. 4 turned into a normalisable observation model; its log
 is what fusion adds.
 
-occ starts at the prior density rho of look-alikes (`lookalike_density`) and is itself updated by
-Bayes after each LOOK (`LookalikeMap`). That matters: seeing the same object ten times proves ten
-times that an object is there, not that it is the target, so the evidence for t = A from repeated
-detections at A is bounded by 1 / rho instead of growing without limit; without it the belief
-collapses onto the first look-alike the robot sees.
+occ starts at the density rho of look-alikes and is itself updated by Bayes after each LOOK
+(`LookalikeMap`). That matters: seeing the same object ten times proves ten times that an object is
+there, not that it is the target, so the evidence for t = A from repeated detections at A is
+bounded by 1 / rho instead of growing without limit; without it the belief collapses onto the first
+look-alike the robot sees. rho is learned as the robot looks (`LookalikeMap.density`): two objects
+of the sought kind seen mean at least one look-alike, so each sighting then weighs less against
+the human's words and pointing.
 """
 
 from __future__ import annotations
@@ -63,14 +65,12 @@ class FanSensor:
         without one, the prior density rho."""
         lo, hi = self.start[obs.pose], self.start[obs.pose + 1]
         cells, p = self.cells[lo:hi], self.p[lo:hi]
-        occ = self.occupancy(cells, lookalikes)
-        q = self.elsewhere(p, occ)
         seen = np.isin(cells, np.fromiter(obs.detections, dtype=np.int64, count=len(obs.detections)))
-        ratio_log = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
-        if lookalikes is not None:  # Bayes for "a look-alike stands here", given the same detections
-            lookalikes.occupancy[cells] = occ * np.exp(ratio_log)
+        if lookalikes is not None:
+            return lookalikes.observe(cells, p, seen).reshape(self.world.shape)
+        q = self.elsewhere(p, self.lookalike_density)
         out = np.zeros(self.world.n_cells)
-        out[cells] = ratio_log
+        out[cells] = np.where(seen, np.log(p / q), np.log1p(-p) - np.log1p(-q))
         return out.reshape(self.world.shape)
 
     def occupancy(self, cells: np.ndarray | int, lookalikes: LookalikeMap | None) -> np.ndarray | float:
@@ -101,10 +101,59 @@ class FanSensor:
 
 
 class LookalikeMap:
-    """occ(c): the probability that a look-alike of the target (not the target) stands at cell c."""
+    """occ(c): the probability that a look-alike of the target (not the target) stands at cell c,
+    from every LOOK so far, and rho, how densely look-alikes stand.
+
+    Each cell keeps its Bayes factor BF(c) = L1(c) / L0(c): the likelihood of its LOOKs with an
+    object there (detected with p, missed with 1 - p) over without (fp, 1 - fp). Then
+    occ(c) = rho BF / (1 + rho (BF - 1)), and the LOOKs' likelihood for target cell t against a
+    common constant is V(t) = log BF(t) - log(1 + rho (BF(t) - 1)), Eq. 4 over all LOOKs at once.
+    """
 
     def __init__(self, world: World, cfg: VisionConfig) -> None:
-        self.occupancy = np.full(world.n_cells, lookalike_density(world, cfg))
+        self.cfg = cfg
+        self.free_cells = max(1, int((~world.obstacles).sum()))
+        self.log_bf = np.zeros(world.n_cells)
+        self.log_missed = np.zeros(world.n_cells)  # log of the chance an object there went unseen
+        self.density = lookalike_density(world, cfg)
+
+    @property
+    def occupancy(self) -> np.ndarray:
+        return _occupancy(self.density, self.log_bf)
+
+    def target_loglik(self) -> np.ndarray:
+        """V(t) for every cell t: what the LOOKs so far say of the target standing there."""
+        rho = self.density
+        return self.log_bf - np.logaddexp(np.log1p(-rho), np.log(rho) + self.log_bf)
+
+    def observe(self, cells: np.ndarray, p: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        """Add one LOOK (its visible cells, their P_v, which were detected); return its
+        log-likelihood for every target cell: the change it makes to V, rho's included."""
+        fp = self.cfg.false_positive
+        before = self.target_loglik()
+        self.log_bf[cells] += np.where(seen, np.log(p / fp), np.log1p(-p) - np.log1p(-fp))
+        self.log_missed[cells] += np.log1p(-p)
+        self.density = self._learn_density()
+        return self.target_loglik() - before
+
+    def _learn_density(self) -> float:
+        """rho from a Gamma prior on the room's count of look-alikes, shape 1 (as uncertain as an
+        exponential) and mean `expected_lookalikes`: after k look-alikes found in a fraction f of
+        the room, the count's posterior mean is (1 + k) / (1 / expected + f). k counts the cells
+        where an object has been seen (occupancy >= 0.5, as `FanSensor.known_lookalike_q`) less
+        one, the target; f sums, over cells, the chance that an object there would have been seen."""
+        looked = float((1.0 - np.exp(self.log_missed)).sum()) / self.free_cells
+        rate = 1.0 / max(self.cfg.expected_lookalikes, 1e-6) + looked
+        rho = self.density
+        for _ in range(2):  # occupancy depends on rho, and k on occupancy
+            found = max(0, int((_occupancy(rho, self.log_bf) >= 0.5).sum()) - 1)
+            rho = min(0.5, max(1e-6, (1 + found) / rate / self.free_cells))
+        return rho
+
+
+def _occupancy(rho: float, log_bf: np.ndarray) -> np.ndarray:
+    """rho BF / (1 + rho (BF - 1)) for log BF, without overflow."""
+    return 1.0 / (1.0 + np.exp(-(np.log(rho) - np.log1p(-rho) + log_bf)))
 
 
 def object_probability(target_belief: float, occupancy: float) -> float:
