@@ -115,26 +115,32 @@ class LookalikeMap:
         self.free_cells = max(1, int((~world.obstacles).sum()))
         self.log_bf = np.zeros(world.n_cells)
         self.log_missed = np.zeros(world.n_cells)  # log of the chance an object there went unseen
+        self.looked = 0.0  # sum over cells of 1 - exp(log_missed): cells' worth of room looked at
         self.density = lookalike_density(world, cfg)
+        self._v = np.zeros(world.n_cells)  # V(t) at the current density: what the LOOKs say of t
 
     @property
     def occupancy(self) -> np.ndarray:
+        """occ(c) for every cell."""
         return _occupancy(self.density, self.log_bf)
-
-    def target_loglik(self) -> np.ndarray:
-        """V(t) for every cell t: what the LOOKs so far say of the target standing there."""
-        rho = self.density
-        return self.log_bf - np.logaddexp(np.log1p(-rho), np.log(rho) + self.log_bf)
 
     def observe(self, cells: np.ndarray, p: np.ndarray, seen: np.ndarray) -> np.ndarray:
         """Add one LOOK (its visible cells, their P_v, which were detected); return its
         log-likelihood for every target cell: the change it makes to V, rho's included."""
         fp = self.cfg.false_positive
-        before = self.target_loglik()
         self.log_bf[cells] += np.where(seen, np.log(p / fp), np.log1p(-p) - np.log1p(-fp))
-        self.log_missed[cells] += np.log1p(-p)
-        self.density = self._learn_density()
-        return self.target_loglik() - before
+        missed = self.log_missed[cells]
+        self.looked += float((np.exp(missed) * p).sum())  # 1 - e^(m + log(1 - p)) - (1 - e^m)
+        self.log_missed[cells] = missed + np.log1p(-p)
+        rho = self._learn_density()
+        before = self._v
+        if rho == self.density:
+            self._v = before.copy()
+            self._v[cells] = _target_loglik(rho, self.log_bf[cells])
+        else:
+            self.density = rho
+            self._v = _target_loglik(rho, self.log_bf)
+        return self._v - before
 
     def _learn_density(self) -> float:
         """rho from a Gamma prior on the room's count of look-alikes, shape 1 (as uncertain as an
@@ -142,18 +148,23 @@ class LookalikeMap:
         the room, the count's posterior mean is (1 + k) / (1 / expected + f). k counts the cells
         where an object has been seen (occupancy >= 0.5, as `FanSensor.known_lookalike_q`) less
         one, the target; f sums, over cells, the chance that an object there would have been seen."""
-        looked = float((1.0 - np.exp(self.log_missed)).sum()) / self.free_cells
-        rate = 1.0 / max(self.cfg.expected_lookalikes, 1e-6) + looked
+        rate = 1.0 / max(self.cfg.expected_lookalikes, 1e-6) + self.looked / self.free_cells
         rho = self.density
         for _ in range(2):  # occupancy depends on rho, and k on occupancy
-            found = max(0, int((_occupancy(rho, self.log_bf) >= 0.5).sum()) - 1)
+            found = max(0, int((self.log_bf >= np.log1p(-rho) - np.log(rho)).sum()) - 1)
             rho = min(0.5, max(1e-6, (1 + found) / rate / self.free_cells))
         return rho
 
 
+def _target_loglik(rho: float, log_bf: np.ndarray) -> np.ndarray:
+    """V = log BF - log(1 + rho (BF - 1)), without overflow."""
+    return log_bf - np.logaddexp(np.log1p(-rho), np.log(rho) + log_bf)
+
+
 def _occupancy(rho: float, log_bf: np.ndarray) -> np.ndarray:
-    """rho BF / (1 + rho (BF - 1)) for log BF, without overflow."""
-    return 1.0 / (1.0 + np.exp(-(np.log(rho) - np.log1p(-rho) + log_bf)))
+    """rho BF / (1 + rho (BF - 1)) for log BF, without overflow: the logistic of logit(rho) + log BF."""
+    x = np.log(rho) - np.log1p(-rho) + log_bf
+    return np.exp(x - np.logaddexp(0.0, x))
 
 
 def object_probability(target_belief: float, occupancy: float) -> float:
