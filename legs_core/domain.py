@@ -82,7 +82,3 @@ def step_reward(reward: RewardConfig, action: Action, found: bool = False) -> fl
     if action == Action.FIND:
         return reward.find_correct if found else reward.find_wrong
     return reward.look if action == Action.LOOK else reward.move
-
-
-def is_terminal(action: Action) -> bool:
-    return action == Action.FIND

@@ -121,12 +121,6 @@ class World:
             return list(self.objects)
         return self.lookalikes(max(kappa, key=kappa.__getitem__))
 
-    def object_mask(self) -> np.ndarray:
-        mask = np.zeros(self.shape, dtype=bool)
-        for obj in self.objects:
-            mask[obj.cell[1], obj.cell[0]] = True
-        return mask
-
     def height_map(self) -> np.ndarray:
         """(H, W) height in metres of the point a pointing ray aims at: object top or floor."""
         heights = np.zeros(self.shape)

@@ -26,13 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from legs_core.belief import Belief, entropy, max_belief
+from legs_core.belief import BELIEFS, Belief, entropy, make_belief, max_belief
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
 from legs_core.observation import GestureCone, LookalikeMap, VisionObservation, fuse
 from legs_core.perception.settings import PerceptionSettings
-from legs_core.planning import PLANNERS, Planner, PlanningModel, PlanStats
-from legs_core.sim.episode import BELIEFS, make_belief, make_planner
+from legs_core.planning import PLANNERS, Planner, PlanningModel, PlanStats, make_planner
 from legs_core.world import Pose, World
 from robot_bridge import BridgeState, LookResult, Robot, RobotError
 

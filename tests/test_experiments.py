@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from legs_core.belief import HistogramBelief, uniform_prior
+from legs_core.agent import SearchAgent
+from legs_core.belief import uniform_prior
 from legs_core.config import LegsConfig
 from legs_core.domain import Action
 from legs_core.experiments import benches, report
@@ -16,8 +17,9 @@ from legs_core.experiments.runner import TrialSpec, execute, trial_seed
 from legs_core.experiments.scenarios import ENVIRONMENTS, entropy_scene, generate
 from legs_core.observation.gesture import angle_between
 from legs_core.perception.embeddings import similarity
+from legs_core.planning import PlanningModel
 from legs_core.sim import gym_env
-from legs_core.sim.human import CONDITIONS, instruct, instruction_ceiling
+from legs_core.sim.human import CONDITIONS, instruct
 
 QUICK = LegsConfig().replace(planner={"num_sims": 300})
 
@@ -91,10 +93,10 @@ def test_a_wrong_gesture_lowers_the_target_belief() -> None:
     for seed in range(10):
         world = generate(ENVIRONMENTS["large"], np.random.default_rng(seed))
         prior = uniform_prior(~world.obstacles)
-        belief = HistogramBelief(prior)
         ins = instruct(world, "wrong_gesture", np.random.default_rng(seed), QUICK, similarity)
-        for loglik in ins.logliks(world, QUICK):
-            belief.update(Action.LOOK, loglik)
+        agent = SearchAgent(PlanningModel.build(world, QUICK), planner=None)
+        agent.observe_human(**ins.likelihoods(world, QUICK))
+        belief = agent.belief
         target = world.object("target")
         point = np.array([target.cell[0] + 0.5, target.cell[1] + 0.5, target.height]) * world.cell_size
         assert ins.cone is not None
@@ -104,22 +106,6 @@ def test_a_wrong_gesture_lowers_the_target_belief() -> None:
         pointed = world.cell_index(*world.object(ins.pointed_at).cell)
         raised += belief.probabilities().flat[pointed] > prior.flat[pointed]
     assert outside >= 5 and raised >= 8
-
-
-def test_the_ceiling_is_a_fair_draw_without_words_and_zero_for_the_wrong_kind() -> None:
-    world = generate(ENVIRONMENTS["large-ambiguous"], np.random.default_rng(2))
-    rng = np.random.default_rng(0)
-    none = instruct(world, "none", rng, QUICK, similarity)
-    assert instruction_ceiling(world, none, QUICK) == 1 / len(world.objects)  # the detector fires on all
-    wrong = instruct(world, "wrong_language", rng, QUICK, similarity)
-    assert instruction_ceiling(world, wrong, QUICK) == 0.0
-    ceilings = [
-        instruction_ceiling(
-            world, instruct(world, "gesture", np.random.default_rng(s), QUICK, similarity), QUICK
-        )
-        for s in range(20)
-    ]
-    assert set(ceilings) <= {0.0, 1.0} and np.mean(ceilings) > 0.25  # pointing beats a fair draw
 
 
 def test_multimodal_beats_no_input_on_ambiguous_scenes() -> None:

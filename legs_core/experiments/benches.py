@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from ..belief import HistogramBelief, entropy, uniform_prior
+from ..agent import SearchAgent
 from ..config import LegsConfig
-from ..domain import Action, pack_pose
-from ..observation import FanSensor, LookalikeMap, fuse
-from ..sim.human import CONDITIONS, Similarity, instruct, instruction_ceiling
+from ..domain import pack_pose
+from ..planning import PlanningModel
+from ..sim.human import CONDITIONS, Similarity, instruct
 from ..world import World, load_scene
 from . import report
 from .runner import EXECUTORS, TrialSpec, execute, trial_seed
@@ -168,7 +168,6 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 extra = {
                     "utterance": instruction.utterance or "",
                     "gesture_error_deg": _gesture_error(world, instruction),
-                    "ceiling": instruction_ceiling(world, instruction, run.config),
                 }
                 specs.append(
                     TrialSpec(
@@ -187,10 +186,7 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 )
     rows = execute(specs, run.workers, run.executor, run.address)
     by_condition = report.group_rows(rows, ["condition"])
-    body = [
-        [c, *_cells(by_condition[(c,)]), _ceiling(by_condition[(c,)]), *(f"{v:g}" for v in PAPER_TABLE4[c])]
-        for c in PAPER_TABLE4
-    ]
+    body = [[c, *_cells(by_condition[(c,)]), *(f"{v:g}" for v in PAPER_TABLE4[c])] for c in PAPER_TABLE4]
     success = {c: report.estimate([r["success"] for r in by_condition[(c,)]]).mean for c in CONDITIONS}
     errors = [r["gesture_error_deg"] for r in rows if r["gesture_error_deg"] is not None]
     orderings = [
@@ -222,7 +218,6 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 "Success",
                 "Steps",
                 "Time [s]",
-                "Ceiling",
                 "Paper success",
                 "Paper steps",
                 "Paper time [s]",
@@ -231,15 +226,6 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
             checks,
             run,
         )
-        + "\n\nCeiling: the success of a robot that has seen every object its detector fires on and "
-        "names the one the instruction favours (`sim.human.instruction_ceiling`). Following the "
-        "evidence, no search does better; a robot beats it only by naming a cell against the "
-        "evidence and being lucky. It shows what the instruction leaves open. The detector fires on "
-        "the look-alikes of what the words describe best, and on every object when nothing was said "
-        "(`World.detectable`): told nothing, the robot cannot know what kind of object it is after. "
-        "Words that describe another kind of object send the detector after that kind, so wrong "
-        "language and conflicted input almost never succeed here (the paper's detector was not "
-        "steered by the words): the first claim cannot hold between those two.\n"
         + "\n\n## Success by environment\n\n"
         + per_env
         + "\n\n![success](success_by_environment.png)\n"
@@ -255,7 +241,7 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
     kappa = similarity()
     world = run.scene or entropy_scene()
     cfg = run.config
-    sensor = FanSensor(world, cfg.vision)
+    model = PlanningModel.build(world, cfg)
     pose = pack_pose(world, world.robot)
     assert world.target is not None
     # vision alone comes with no words, so its detector fires on every object (World.detectable)
@@ -264,16 +250,14 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
     for name, condition in ENTROPY_CONDITIONS.items():
         for t in range(run.trials):
             rng = np.random.default_rng(trial_seed(run.seed, {"modality": name}, t))
-            belief = HistogramBelief(uniform_prior(~world.obstacles))
-            seen = LookalikeMap(world, cfg.vision)
-            curve = [entropy(belief.probabilities())]
+            agent = SearchAgent(model, "histogram", planner=None)
+            curve = [agent.snapshot().entropy]
             for _ in range(10):
                 if condition is None:
-                    loglik = fuse(cfg.fusion, vision=sensor.loglik(sensor.sample(pose, objects, rng), seen))
+                    agent.observe_look(pose, model.sensor.sample(pose, objects, rng).detections)
                 else:
-                    (loglik,) = instruct(world, condition, rng, cfg, kappa).logliks(world, cfg)
-                belief.update(Action.LOOK, loglik)
-                curve.append(entropy(belief.probabilities()))
+                    agent.observe_human(**instruct(world, condition, rng, cfg, kappa).likelihoods(world, cfg))
+                curve.append(agent.snapshot().entropy)
             reduction = 100 * (curve[0] - curve[-1]) / curve[0]
             rows.append({"modality": name, "trial": t, "reduction_pct": reduction, "entropy_curve": curve})
     groups = report.group_rows(rows, ["modality"])
@@ -325,10 +309,6 @@ def _cells(rows: list[dict[str, Any]]) -> list[str]:
     return [str(report.estimate([r[k] for r in rows])) for k in ("success", "steps", "seconds")]
 
 
-def _ceiling(rows: list[dict[str, Any]]) -> str:
-    return f"{np.mean([r['ceiling'] for r in rows]):.3f}"
-
-
 def _gesture_error(world: World, instruction: Any) -> float | None:
     """Angle in degrees between the cone's axis and the ray to the object pointed at."""
     if instruction.cone is None:
@@ -343,14 +323,14 @@ def _gesture_error(world: World, instruction: Any) -> float | None:
 
 
 def _per_environment_table(rows: list[dict[str, Any]]) -> str:
-    """Success per condition and environment, the ceiling in brackets."""
+    """Success per condition and environment."""
     envs = list(dict.fromkeys(r["environment"] for r in rows))
     groups = report.group_rows(rows, ["condition", "environment"])
     body = [
         [
             c,
             *(
-                f"{report.estimate([r['success'] for r in g]).mean:.2f} ({_ceiling(g)})"
+                f"{report.estimate([r['success'] for r in g]).mean:.2f}"
                 for g in (groups[(c, e)] for e in envs)
             ),
         ]

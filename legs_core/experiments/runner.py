@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from ..agent import SearchAgent
 from ..config import LegsConfig
 from ..planning import PlanningModel
-from ..sim.episode import make_belief, make_planner, run_episode
+from ..sim.episode import run_episode
 from ..sim.human import Instruction
 from ..world import World
 
@@ -54,13 +55,12 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     config = LegsConfig.from_dict(spec.config)
     rng = np.random.default_rng(spec.seed)
     model = PlanningModel.build(world, config)
-    instructions = spec.instruction.logliks(world, config) if spec.instruction else []
+    human = spec.instruction.likelihoods(world, config) if spec.instruction else None
     result = run_episode(
-        model,
-        make_planner(spec.planner, model),
-        make_belief(spec.belief, world, config, rng),
+        SearchAgent(model, spec.belief, spec.planner, rng),
+        world,
         rng,
-        instructions,
+        human,
         spec.max_steps,
         spec.instruction.detectable(world) if spec.instruction else None,
     )
@@ -94,9 +94,7 @@ def warm_up() -> None:
     model = PlanningModel.build(world, config)
     for name in ("pouct", "pomcp", "heuristic"):
         rng = np.random.default_rng(0)
-        run_episode(
-            model, make_planner(name, model), make_belief("particles", world, config, rng), rng, max_steps=2
-        )
+        run_episode(SearchAgent(model, "particles", name, rng), world, rng, max_steps=2)
 
 
 def execute(

@@ -19,13 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from ..agent import SearchAgent
 from ..belief import HistogramBelief, uniform_prior
 from ..config import LegsConfig
-from ..domain import Action, pack_pose
+from ..domain import pack_pose
 from ..observation import (
-    LookalikeMap,
     cell_points,
-    fuse,
     gesture_cone,
     gesture_loglik,
     kappa_map,
@@ -62,7 +61,11 @@ def pouct_rate(model: PlanningModel, sims: int) -> float:
 
 
 def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, float]:
-    """Median microseconds of (update alone, full three-modality step)."""
+    """Median microseconds of (one agent update given a modality's map, a full three-modality step).
+
+    The first is Eq. 3 through `SearchAgent.observe_human` with a precomputed language map; the
+    second computes all three likelihoods (a LOOK against the look-alike map, the cone, kappa) and
+    applies them: `observe_look`, then `observe_human` with the cone's and the words' maps."""
     world, cfg = model.world, model.config
     rng = np.random.default_rng(0)
     points = cell_points(world)
@@ -79,22 +82,18 @@ def update_times(model: PlanningModel, repeats: int = 2000) -> tuple[float, floa
     kappa = kappa_map(world.shape, {world.cell_index(*o.cell): 0.9 for o in world.objects}, cfg.language)
     objects = np.array([world.cell_index(*o.cell) for o in world.objects])
     pose = pack_pose(world, world.robot)
-    looks = [model.sensor.sample(pose, objects, rng) for _ in range(16)]
-    belief = HistogramBelief(uniform_prior(~world.obstacles))
-    seen = LookalikeMap(world, cfg.vision)
-    fused = fuse(cfg.fusion, vision=model.sensor.loglik(looks[0]))
+    looks = [model.sensor.sample(pose, objects, rng).detections for _ in range(16)]
+    agent = SearchAgent(model, "histogram", planner=None)
+    language = language_loglik(kappa, cfg.language) * 1e-3  # weak, so the belief never collapses
     alone, full = [], []
     for i in range(repeats):
         t0 = time.perf_counter()
-        belief.update(Action.LOOK, fused * 1e-3)
+        agent.observe_human(language=language)
         t1 = time.perf_counter()
-        loglik = fuse(
-            cfg.fusion,
-            vision=model.sensor.loglik(looks[i % len(looks)], seen),
-            gesture=gesture_loglik(cone, points, world.shape),
-            language=language_loglik(kappa, cfg.language),
+        agent.observe_look(pose, looks[i % len(looks)])
+        agent.observe_human(
+            gesture=gesture_loglik(cone, points, world.shape), language=language_loglik(kappa, cfg.language)
         )
-        belief.update(Action.LOOK, loglik * 1e-3)
         t2 = time.perf_counter()
         alone.append(t1 - t0)
         full.append(t2 - t1)

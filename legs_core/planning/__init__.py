@@ -8,4 +8,23 @@ from .pouct import POUCT
 
 PLANNERS = {"greedy": Greedy, "heuristic": BeliefHeuristic, "pomcp": POMCP, "pouct": POUCT}
 
-__all__ = ["PLANNERS", "POMCP", "POUCT", "BeliefHeuristic", "Greedy", "PlanStats", "Planner", "PlanningModel"]
+
+def make_planner(name: str, model: PlanningModel) -> Planner:
+    """A fresh planner `name` (one of PLANNERS) for `model`."""
+    try:
+        return PLANNERS[name](model)  # type: ignore[no-any-return]
+    except KeyError:
+        raise ValueError(f"unknown planner {name!r}; expected one of {sorted(PLANNERS)}") from None
+
+
+__all__ = [
+    "PLANNERS",
+    "POMCP",
+    "POUCT",
+    "BeliefHeuristic",
+    "Greedy",
+    "PlanStats",
+    "Planner",
+    "PlanningModel",
+    "make_planner",
+]

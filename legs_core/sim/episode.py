@@ -13,19 +13,16 @@ after the wrong kind. The episode ends at FIND or after `max_steps` actions (a f
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..belief import Belief, HistogramBelief, ParticleBelief, entropy, max_belief, uniform_prior
-from ..config import LegsConfig
+from ..agent import SearchAgent
+from ..belief import entropy, max_belief
 from ..domain import Action, pack_pose, step_reward
-from ..observation import LookalikeMap, VisionObservation, fuse
-from ..planning import PLANNERS, Planner, PlanningModel
+from ..observation import VisionObservation
 from ..world import SceneObject, World
-
-BELIEFS = ("histogram", "particles")
 
 
 @dataclass
@@ -46,33 +43,17 @@ class EpisodeResult:
     trace: list[StepRecord] = field(default_factory=list)
 
 
-def make_belief(kind: str, world: World, config: LegsConfig, rng: np.random.Generator) -> Belief:
-    prior = uniform_prior(~world.obstacles)
-    if kind == "histogram":
-        return HistogramBelief(prior)
-    if kind == "particles":
-        return ParticleBelief(prior, config.belief, rng)
-    raise ValueError(f"unknown belief {kind!r}; expected one of {BELIEFS}")
-
-
-def make_planner(name: str, model: PlanningModel) -> Planner:
-    try:
-        return PLANNERS[name](model)  # type: ignore[no-any-return]
-    except KeyError:
-        raise ValueError(f"unknown planner {name!r}; expected one of {sorted(PLANNERS)}") from None
-
-
 def run_episode(
-    model: PlanningModel,
-    planner: Planner,
-    belief: Belief,
+    agent: SearchAgent,
+    world: World,
     rng: np.random.Generator,
-    instructions: Sequence[np.ndarray] = (),
+    human: Mapping[str, np.ndarray] | None = None,
     max_steps: int = 200,
     detected: Sequence[SceneObject] | None = None,
 ) -> EpisodeResult:
-    """Run one episode on `model.world`, whose `target` must name the intended object."""
-    world, cfg = model.world, model.config
+    """Run one episode of `agent` in the true `world`, whose `target` must name the intended object.
+
+    `human` holds the instruction's per-modality log-likelihood maps (`gesture`, `language`)."""
     target = world.target_cell
     if target is None:
         raise ValueError(f"scene {world.name!r} has no target: a simulated episode needs one")
@@ -80,32 +61,30 @@ def run_episode(
     if detected is None:
         detected = world.lookalikes(world.target)
     object_cells = np.array([world.cell_index(*o.cell) for o in detected])
+    model, reward_cfg = agent.model, agent.model.config.reward
     pose = pack_pose(world, world.robot)
-    lookalikes = LookalikeMap(world, cfg.vision)
-    for loglik in instructions:
-        belief.update(Action.LOOK, loglik)
-    trace = [_record("START", belief, target)]
+    agent.observe_human(**(human or {}))
+    trace = [_record("START", agent, target)]
     reward, discount, named = 0.0, 1.0, -1
     start = time.perf_counter()
     for _ in range(max_steps):
-        action = planner.plan(belief, pose, lookalikes)
+        action = agent.plan(pose)
         observation: VisionObservation | None = None
         if action.is_move:
             pose = int(model.next_pose[pose, action])
         elif action == Action.LOOK:
-            observation = model.sensor.sample(pose, object_cells, rng)
-            belief.update(action, fuse(cfg.fusion, vision=model.sensor.loglik(observation, lookalikes)))
+            observation = agent.observe_look(pose, model.sensor.sample(pose, object_cells, rng).detections)
         else:
-            named = model.find_target(belief.probabilities(), pose)
-        reward += discount * step_reward(cfg.reward, action, named == target)
-        discount *= cfg.reward.gamma
-        trace.append(_record(action.name, belief, target))
+            named = agent.find(pose)
+        reward += discount * step_reward(reward_cfg, action, named == target)
+        discount *= reward_cfg.gamma
+        trace.append(_record(action.name, agent, target))
         if action == Action.FIND:
             break
-        planner.update(action, observation, belief)
+        agent.update(action, observation)
     return EpisodeResult(named == target, len(trace) - 1, time.perf_counter() - start, reward, named, trace)
 
 
-def _record(action: str, belief: Belief, target: int) -> StepRecord:
-    p = belief.probabilities()
+def _record(action: str, agent: SearchAgent, target: int) -> StepRecord:
+    p = agent.belief.probabilities()
     return StepRecord(action, max_belief(p)[1], float(p.flat[target]), entropy(p))

@@ -19,10 +19,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..belief import HistogramBelief, uniform_prior
+from ..agent import SearchAgent
 from ..config import LegsConfig
 from ..domain import Action, pack_pose, step_reward, unpack_pose
-from ..observation import LookalikeMap, fuse
 from ..planning import PlanningModel
 from .human import CONDITIONS, instruct
 
@@ -67,10 +66,8 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         self.world = generate(self.spec_env, self.np_random, self.config.vision)
         self.model = PlanningModel.build(self.world, self.config)
         self.instruction = instruct(self.world, self.condition, self.np_random, self.config, similarity)
-        self.belief = HistogramBelief(uniform_prior(~self.world.obstacles))
-        self.lookalikes = LookalikeMap(self.world, self.config.vision)
-        for loglik in self.instruction.logliks(self.world, self.config):
-            self.belief.update(Action.LOOK, loglik)
+        self.agent = SearchAgent(self.model, "histogram", planner=None)
+        self.agent.observe_human(**self.instruction.likelihoods(self.world, self.config))
         self._objects = np.array(
             [self.world.cell_index(*o.cell) for o in self.instruction.detectable(self.world)]
         )
@@ -88,13 +85,10 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         if act.is_move:
             self.pose = int(self.model.next_pose[self.pose, act])
         elif act == Action.LOOK:
-            obs = self.model.sensor.sample(self.pose, self._objects, self.np_random)
-            loglik = self.model.sensor.loglik(obs, self.lookalikes)
-            self.belief.update(act, fuse(self.config.fusion, vision=loglik))
-            detections = obs.detections
+            sampled = self.model.sensor.sample(self.pose, self._objects, self.np_random)
+            detections = self.agent.observe_look(self.pose, sampled.detections).detections
         else:
-            named = self.model.find_target(self.belief.probabilities(), self.pose)
-            found = named == self.world.target_cell
+            found = self.agent.find(self.pose) == self.world.target_cell
         self.steps += 1
         reward = step_reward(self.config.reward, act, found)
         terminated = act == Action.FIND
@@ -108,7 +102,7 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         return {
             "pose": np.array([pose.x, pose.y, pose.heading], dtype=np.int64),
             "detections": seen.reshape(self.world.shape),
-            "belief": self.belief.probabilities().astype(np.float32),
+            "belief": self.agent.belief.probabilities().astype(np.float32),
         }
 
 

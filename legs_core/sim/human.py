@@ -34,7 +34,6 @@ from ..config import LegsConfig
 from ..observation import (
     GestureCone,
     cell_points,
-    fuse,
     gesture_cone,
     gesture_loglik,
     kappa_map,
@@ -92,33 +91,17 @@ class Instruction:
         """What the robot's detector fires on after this instruction (`World.detectable`)."""
         return world.detectable(self.kappa)
 
-    def logliks(self, world: World, config: LegsConfig) -> list[np.ndarray]:
-        """The fused log-likelihood map of the instruction (Eq. 1), as a list of one or none."""
-        gesture = None if self.cone is None else gesture_loglik(self.cone, cell_points(world), world.shape)
-        language = None
+    def likelihoods(self, world: World, config: LegsConfig) -> dict[str, np.ndarray]:
+        """The instruction's log-likelihood maps by modality: the cone's (Eq. 6), the words' (Eq. 5)."""
+        out: dict[str, np.ndarray] = {}
+        if self.cone is not None:
+            out["gesture"] = gesture_loglik(self.cone, cell_points(world), world.shape)
         if self.kappa is not None:
             by_cell = {world.cell_index(*world.object(oid).cell): k for oid, k in self.kappa.items()}
-            language = language_loglik(kappa_map(world.shape, by_cell, config.language), config.language)
-        if gesture is None and language is None:
-            return []
-        return [fuse(config.fusion, gesture=gesture, language=language)]
-
-
-def instruction_ceiling(world: World, instruction: Instruction, config: LegsConfig) -> float:
-    """The success of a robot that has seen every object its detector fires on but can tell them
-    apart only by the instruction: it names the one that the instruction favours (a tie is a fair
-    draw among the tied): the best a search that follows the evidence can do (one that names a
-    cell against it may be lucky); 0 when the words send the detector after another kind of
-    object."""
-    assert world.target is not None
-    candidates = instruction.detectable(world)
-    if world.target not in {o.id for o in candidates}:
-        return 0.0
-    logliks = instruction.logliks(world, config)
-    scores = np.array([logliks[0][o.cell[1], o.cell[0]] if logliks else 0.0 for o in candidates], dtype=float)
-    best = np.flatnonzero(scores >= scores.max() - 1e-9)
-    ids = [candidates[i].id for i in best]
-    return 1.0 / len(ids) if world.target in ids else 0.0
+            out["language"] = language_loglik(
+                kappa_map(world.shape, by_cell, config.language), config.language
+            )
+        return out
 
 
 def description(obj: SceneObject) -> str:

@@ -1,0 +1,144 @@
+"""The search agent: the belief, the models that score observations, and the planner, in one place.
+
+This is pomdp_py's Agent role without its ceremony. Every loop that searches (the simulated
+episode, the gymnasium environment, the benches and the server's session) drives one
+`SearchAgent` through a few verbs, so the pipeline
+
+    human evidence -> LOOK -> look-alike map -> fusion (Eq. 1) -> belief update (Eq. 3) -> plan
+
+exists once (docs/architecture.md, "The agent"):
+
+- `observe_human(gesture=..., language=...)`: per-modality log-likelihood maps of the person's
+  pointing (Eq. 6) and words (Eq. 5), fused (Eq. 1) into the belief (Eq. 3);
+- `observe_look(pose, detections)`: one LOOK's detected cells, scored by the fan sensor (Eq. 4)
+  against the look-alike map, fused and applied; returns the `VisionObservation` for `update`;
+- `plan(pose)`: the planner's next action; `stats` says what the search did;
+- `update(action, observation)`: tell the planner what happened (tree reuse, memory);
+- `find(pose)`: the cell a FIND names;
+- `reconfigure(...)`: new weights or budgets (a new model), another belief or planner: the belief
+  is rebuilt from the evidence under the new weights and the planner starts without a tree;
+- `snapshot()`: a frozen, typed `AgentState` for viewers and recordings.
+
+The agent keeps each modality's evidence (the sum of its log-likelihood maps) so that a change of
+weights shows at once. It sees only `model`: what the robot knows of the world.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from .belief import Belief, entropy, make_belief, max_belief
+from .domain import Action
+from .observation import LookalikeMap, VisionObservation, fuse
+from .planning import Planner, PlanningModel, PlanStats, make_planner
+
+MODALITIES = ("vision", "gesture", "language")
+
+
+@dataclass(frozen=True)
+class AgentState:
+    """What the agent believes now: the belief map, each modality's evidence, the last plan."""
+
+    probabilities: np.ndarray  # (H, W) b(s_o), sums to one
+    evidence: Mapping[str, np.ndarray]  # modality -> (H, W) summed log-likelihood so far
+    entropy: float  # nats
+    max_cell: int  # row-major index of the most likely cell
+    max_belief: float
+    plan: PlanStats = field(default_factory=PlanStats)
+
+
+class SearchAgent:
+    """One search: the belief over the target cell, the look-alike map, the evidence, the planner."""
+
+    def __init__(
+        self,
+        model: PlanningModel,
+        belief: str = "histogram",
+        planner: str | None = "pouct",
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.model = model
+        self.belief_kind, self.planner_name = belief, planner
+        self._rng = rng if rng is not None else np.random.default_rng()
+        self.belief: Belief = make_belief(belief, model.world, model.config, self._rng)
+        self.planner: Planner | None = None if planner is None else make_planner(planner, model)
+        self.lookalikes = LookalikeMap(model.world, model.config.vision)
+        self.evidence: dict[str, np.ndarray] = {}
+        self._planned = False  # the planner has a tree grown for the belief as it was
+
+    @property
+    def stats(self) -> PlanStats:
+        return self.planner.stats if self.planner is not None else PlanStats()
+
+    def observe_human(self, **logliks: np.ndarray) -> None:
+        """Pointing and / or words as log-likelihood maps (`gesture=`, `language=`): Eq. 1, Eq. 3.
+
+        A planner that has planned starts again without a tree: its tree was grown for a belief
+        that has changed."""
+        unknown = set(logliks) - {"gesture", "language"}
+        if unknown:
+            raise ValueError(f"unknown human modality {sorted(unknown)}; expected gesture or language")
+        if not logliks:
+            return
+        self._apply(logliks)
+        if self._planned:
+            self._new_planner()
+
+    def observe_look(self, pose: int, detections: Iterable[int]) -> VisionObservation:
+        """One LOOK from packed `pose` that detected objects at `detections` (cell indices): Eq. 4
+        against the look-alike map (which learns from it), then Eq. 1 and Eq. 3."""
+        observation = VisionObservation(pose, frozenset(int(c) for c in detections))
+        self._apply({"vision": self.model.sensor.loglik(observation, self.lookalikes)})
+        return observation
+
+    def plan(self, pose: int) -> Action:
+        """The planner's action from packed `pose` under the current belief."""
+        if self.planner is None:
+            raise RuntimeError("this agent has no planner: build it with planner=<name>")
+        self._planned = True
+        return self.planner.plan(self.belief, pose, self.lookalikes)
+
+    def update(self, action: Action, observation: VisionObservation | None = None) -> None:
+        """Tell the planner the action taken and what followed (a VisionObservation after LOOK)."""
+        if self.planner is not None:
+            self.planner.update(action, observation, self.belief)
+
+    def find(self, pose: int) -> int:
+        """The cell FIND names from `pose`: the one in view with the most belief, -1 if none."""
+        return self.model.find_target(self.belief.probabilities(), pose)
+
+    def reconfigure(
+        self, model: PlanningModel | None = None, belief: str | None = None, planner: str | None = None
+    ) -> None:
+        """New weights or budgets (`model` built from the new config on the same world), another
+        belief or planner. The belief is rebuilt from the evidence fused under the (new) weights;
+        the look-alike map is kept; the planner starts without a tree."""
+        if model is not None:
+            self.model = model
+        self.belief_kind = belief or self.belief_kind
+        self.planner_name = planner or self.planner_name
+        self.belief = make_belief(self.belief_kind, self.model.world, self.model.config, self._rng)
+        if self.evidence:
+            self.belief.update(Action.LOOK, fuse(self.model.config.fusion, **self.evidence))
+        if self.planner_name is not None:
+            self._new_planner()
+
+    def snapshot(self) -> AgentState:
+        p = self.belief.probabilities()
+        cell, best = max_belief(p)
+        p.flags.writeable = False
+        return AgentState(p, MappingProxyType(dict(self.evidence)), entropy(p), cell, best, self.stats)
+
+    def _apply(self, logliks: dict[str, np.ndarray]) -> None:
+        for modality, loglik in logliks.items():
+            self.evidence[modality] = loglik + self.evidence.get(modality, 0.0)
+        self.belief.update(Action.LOOK, fuse(self.model.config.fusion, **logliks))
+
+    def _new_planner(self) -> None:
+        assert self.planner_name is not None
+        self.planner = make_planner(self.planner_name, self.model)
+        self._planned = False
