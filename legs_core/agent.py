@@ -69,6 +69,7 @@ class SearchAgent:
         self.lookalikes = LookalikeMap(model.world, model.config.vision)
         self.evidence: dict[str, np.ndarray] = {}
         self._planned = False  # the planner has a tree grown for the belief as it was
+        self._deferred: np.ndarray | None = None  # a LOOK's loglik that POMCP's tree applies first
 
     @property
     def stats(self) -> PlanStats:
@@ -92,7 +93,12 @@ class SearchAgent:
         """One LOOK from packed `pose` that detected objects at `detections` (cell indices): Eq. 4
         against the look-alike map (which learns from it), then Eq. 1 and Eq. 3."""
         observation = VisionObservation(pose, frozenset(int(c) for c in detections))
-        self._apply({"vision": self.model.sensor.loglik(observation, self.lookalikes)})
+        loglik = self.model.sensor.loglik(observation, self.lookalikes)
+        if getattr(self.planner, "owns_belief", False) and self._planned:
+            self.evidence["vision"] = loglik + self.evidence.get("vision", 0.0)
+            self._deferred = loglik  # POMCP: the tree's particles become the belief in `update`
+        else:
+            self._apply({"vision": loglik})
         return observation
 
     def plan(self, pose: int) -> Action:
@@ -103,9 +109,16 @@ class SearchAgent:
         return self.planner.plan(self.belief, pose, self.lookalikes)
 
     def update(self, action: Action, observation: VisionObservation | None = None) -> None:
-        """Tell the planner the action taken and what followed (a VisionObservation after LOOK)."""
-        if self.planner is not None:
-            self.planner.update(action, observation, self.belief)
+        """Tell the planner the action taken and what followed (a VisionObservation after LOOK).
+
+        With POMCP the LOOK's belief update happens here: the tree's particles for what was seen
+        (`POMCP.update_belief`), or, when none explains it, the LOOK's likelihood (Eq. 4, 3)."""
+        deferred, self._deferred = self._deferred, None
+        if self.planner is None:
+            return
+        self.planner.update(action, observation, self.belief)
+        if deferred is not None and not self.planner.update_belief(self.belief):  # type: ignore[attr-defined]
+            self.belief.update(Action.LOOK, fuse(self.model.config.fusion, vision=deferred))
 
     def find(self, pose: int) -> int:
         """The cell FIND names from `pose`: the one in view with the most belief, -1 if none."""

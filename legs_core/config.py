@@ -78,10 +78,15 @@ class RewardConfig:
 
 @dataclass(frozen=True)
 class BeliefConfig:
-    """Particle belief: N particles, a fraction redrawn uniformly at every update."""
+    """Particle belief (`belief/particles.py`): N particles, resampled when the effective sample
+    size falls below `ess_threshold` N; Augmented MCL's averaging rates for reinvigoration
+    (Thrun et al. 2005, Table 8.3: 0 <= alpha_slow << alpha_fast), chosen for episodes of tens to
+    hundreds of updates: w_slow remembers about 20 updates, w_fast about 2."""
 
     n_particles: int = 2000
-    reinvigorate: float = 0.05
+    ess_threshold: float = 0.5
+    alpha_slow: float = 0.05
+    alpha_fast: float = 0.5
 
 
 @dataclass(frozen=True)

@@ -104,18 +104,56 @@ def test_particles_approximate_the_histogram(config, rng) -> None:
         assert total_variation(particles.probabilities(), exact.probabilities()) < 0.1
 
 
-def test_particles_do_not_collapse_away_from_the_target() -> None:
-    """Evidence first rules a wrong cell in, then the true one: particles must follow."""
+def test_a_detection_where_no_particle_stands_draws_particles_to_it() -> None:
+    """Augmented MCL: evidence first pulls every particle onto a wrong cell, then keeps saying the
+    target is elsewhere; the filter reinvigorates from the observation and follows it."""
     prior = np.ones((1, 30))
     wrong = np.full((1, 30), -30.0)
     wrong[0, 5] = 0.0
     right = np.full((1, 30), -8.0)
     right[0, 20] = 0.0
+    belief = ParticleBelief(prior, BeliefConfig(n_particles=500), np.random.default_rng(3))
+    belief.update(Action.LOOK, wrong)
+    assert set(belief.cells.tolist()) == {5}
+    for _ in range(12):
+        belief.update(Action.LOOK, right)
+    assert belief.probabilities()[0, 20] > 0.99
+    assert belief.deprivations == 0
+
+
+def test_a_filter_whose_particles_are_all_ruled_out_says_so_and_restarts() -> None:
+    """Deprivation: the evidence gives every particle likelihood 0. The filter counts it and
+    restarts from that observation alone, forgetting what it knew: here, that cell 3 was likelier
+    than cell 25."""
+    prior = np.ones((1, 30))
+    belief = ParticleBelief(prior, BeliefConfig(n_particles=200), np.random.default_rng(0))
+    first = np.full((1, 30), -np.inf)
+    first[0, :10] = 0.0
+    first[0, 3] = 2.0
+    belief.update(Action.LOOK, first)
+    assert belief.cells.max() < 10
+    second = np.full((1, 30), -np.inf)
+    second[0, 20:] = 0.0
+    belief.update(Action.LOOK, second)
+    assert belief.deprivations == 1
+    p = belief.probabilities()[0]
+    assert p[:20].sum() == 0.0 and abs(p[20:].sum() - 1.0) < 1e-9
+    with pytest.raises(ValueError, match="every cell"):
+        belief.update(Action.LOOK, np.full((1, 30), -np.inf))
+
+
+def test_a_particle_belief_holds_particles_and_nothing_per_cell_but_the_map() -> None:
+    """No exact posterior inside: besides the particles, the only per-cell array is the free-cell
+    mask of the known map; with 100 particles on a 20x20 grid the belief is visibly approximate."""
+    world = corridor(width=20, height=20, objects=({"id": "t", "cell": [15, 15], "category": "cup"},))
+    cfg = LegsConfig()
+    prior = uniform_prior(~world.obstacles)
     exact = HistogramBelief(prior)
-    belief = ParticleBelief(prior, BeliefConfig(n_particles=500, reinvigorate=0.05), np.random.default_rng(3))
-    for loglik in [wrong] + [right] * 12:
+    belief = ParticleBelief(prior, BeliefConfig(n_particles=100), np.random.default_rng(1))
+    per_cell = [k for k, v in vars(belief).items() if isinstance(v, np.ndarray) and v.size == world.n_cells]
+    assert per_cell == ["_support"]
+    for loglik in observation_sequence(world, cfg, np.random.default_rng(2)):
         exact.update(Action.LOOK, loglik)
         belief.update(Action.LOOK, loglik)
-    assert exact.probabilities()[0, 20] > 0.99
-    assert belief.probabilities()[0, 20] > 0.99
-    assert belief.effective_sample_size() > 1.0
+    assert np.count_nonzero(belief.probabilities()) <= 100
+    assert total_variation(belief.probabilities(), exact.probabilities()) > 0.1

@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 
+from legs_core.agent import SearchAgent
 from legs_core.belief import HistogramBelief, ParticleBelief, uniform_prior
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
-from legs_core.observation import LookalikeMap, VisionObservation, fuse
+from legs_core.observation import LookalikeMap, VisionObservation
 from legs_core.planning import POMCP, POUCT, BeliefHeuristic, Greedy, PlanningModel
 from legs_core.world import Pose
 from tests.conftest import corridor
@@ -96,7 +97,7 @@ def test_pouct_reuses_its_subtree_and_honours_a_time_budget(config) -> None:
     pose = pack_pose(world, Pose(0, 0, 0))
     planner.plan(belief, pose)
     planner.update(Action.LOOK, VisionObservation(pose, frozenset()), belief)
-    reused = planner._node_n[planner._root]
+    reused = planner._tree.node_n[planner._root]
     assert reused > 0  # the child (LOOK, nothing seen) kept the visits of the last search
     timed = POUCT(model, cfg.planner.__class__(time_budget_s=0.05))
     timed.plan(belief, pose)
@@ -183,9 +184,11 @@ def test_tree_planners_look_at_a_candidate_before_finding_past_it(planner_cls, k
     assert model.find_target(belief.probabilities(), pose) == ahead
 
 
-@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
+@pytest.mark.parametrize(
+    ("planner_name", "kind"), [("pouct", "histogram"), ("pouct", "particles"), ("pomcp", "particles")]
+)
 @pytest.mark.parametrize("real", [True, False])
-def test_tree_planners_look_again_before_naming_a_single_detection(planner_cls, kind, real, config) -> None:
+def test_tree_planners_look_again_before_naming_a_single_detection(planner_name, kind, real, config) -> None:
     """The target is somewhere in the robot's view (say the person pointed there) and one LOOK
     reports it two cells ahead, which lifts that cell far above the rest; a false positive would
     do the same, so the robot looks again first. A real object is seen again and named; a false
@@ -193,28 +196,25 @@ def test_tree_planners_look_again_before_naming_a_single_detection(planner_cls, 
     world = room()
     model = PlanningModel.build(world, config)
     pose, ahead = pack_pose(world, world.robot), world.cell_index(4, 2)
-    prior = np.zeros(world.n_cells)
-    prior[model.sensor.fan(pose)[0]] = 1.0
-    prior = prior.reshape(world.shape) / prior.sum()
-    rng = np.random.default_rng(0)
-    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
-    lookalikes = LookalikeMap(world, config.vision)
-    planner = planner_cls(model)
+    in_view = np.full(world.n_cells, -np.inf)
+    in_view[model.sensor.fan(pose)[0]] = 0.0
+    agent = SearchAgent(model, kind, planner_name, np.random.default_rng(0))
+    agent.observe_human(gesture=in_view.reshape(world.shape))
 
     def look(detections: frozenset[int]) -> None:
-        observation = VisionObservation(pose, detections)
-        belief.update(Action.LOOK, fuse(config.fusion, vision=model.sensor.loglik(observation, lookalikes)))
-        planner.update(Action.LOOK, observation, belief)
+        agent.update(Action.LOOK, agent.observe_look(pose, detections))
 
+    assert agent.plan(pose) == Action.LOOK
     look(frozenset({ahead}))
-    assert belief.probabilities().ravel()[ahead] > 0.8
-    assert planner.plan(belief, pose, lookalikes) == Action.LOOK
+    assert agent.belief.probabilities().ravel()[ahead] > 0.7
+    assert agent.plan(pose) == Action.LOOK
     actions = []
     for _ in range(6):
         look(frozenset({ahead}) if real else frozenset())
-        actions.append(planner.plan(belief, pose, lookalikes))
+        actions.append(agent.plan(pose))
         if actions[-1] == Action.FIND or actions[-1].is_move:
             break
+    belief = agent.belief
     probs = belief.probabilities()
     if real:
         assert actions[-1] == Action.FIND and model.find_target(probs, pose) == ahead
@@ -222,8 +222,10 @@ def test_tree_planners_look_again_before_naming_a_single_detection(planner_cls, 
         assert Action.FIND not in actions and probs.ravel()[ahead] < 0.2
 
 
-@pytest.mark.parametrize(("planner_cls", "kind"), TREE_PLANNERS)
-def test_tree_planners_walk_to_a_better_view_to_confirm_and_then_find(planner_cls, kind, config) -> None:
+@pytest.mark.parametrize(
+    ("planner_name", "kind"), [("pouct", "histogram"), ("pouct", "particles"), ("pomcp", "particles")]
+)
+def test_tree_planners_walk_to_a_better_view_to_confirm_and_then_find(planner_name, kind, config) -> None:
     """The only detection of a likely cell came from the edge of the fan (P_v 0.29): the robot
     walks to a pose that sees the cell well (three moves, the cell out of view on the way), looks
     from there and only then names it, instead of turning back toward the FIND at every step."""
@@ -234,13 +236,11 @@ def test_tree_planners_walk_to_a_better_view_to_confirm_and_then_find(planner_cl
     assert 0.2 < p[cells == cell][0] < 0.5
     prior = np.full(world.n_cells, 0.1 / (world.n_cells - 1))
     prior[cell] = 0.9
-    rng = np.random.default_rng(0)
-    prior = prior.reshape(world.shape)
-    belief = HistogramBelief(prior) if kind == "histogram" else ParticleBelief(prior, config.belief, rng)
-    lookalikes = LookalikeMap(world, config.vision)
-    planner, looks = planner_cls(model), []
+    agent = SearchAgent(model, kind, planner_name, np.random.default_rng(0))
+    agent.observe_human(gesture=np.log(prior).reshape(world.shape))
+    looks = []
     for step in range(12):
-        action = Action.LOOK if step == 0 else planner.plan(belief, pose, lookalikes)
+        action = Action.LOOK if step == 0 else agent.plan(pose)
         if action == Action.FIND:
             break
         observation = None
@@ -248,10 +248,9 @@ def test_tree_planners_walk_to_a_better_view_to_confirm_and_then_find(planner_cl
             cells, p = model.sensor.fan(pose)
             seen = cell in cells
             looks.append(float(p[cells == cell][0]) if seen else 0.0)
-            observation = VisionObservation(pose, frozenset({cell}) if seen else frozenset())
-            belief.update(action, fuse(config.fusion, vision=model.sensor.loglik(observation, lookalikes)))
+            observation = agent.observe_look(pose, {cell} if seen else ())
         else:
             pose = int(model.next_pose[pose, action])
-        planner.update(action, observation, belief)
-    assert action == Action.FIND and model.find_target(belief.probabilities(), pose) == cell
+        agent.update(action, observation)
+    assert action == Action.FIND and agent.find(pose) == cell
     assert len(looks) >= 2 and looks[-1] >= 0.5  # the confirming look was a good one

@@ -69,6 +69,20 @@ class PlanningModel:
             return -1
         return int(cells[np.argmax(probs.ravel()[cells])])
 
+    def search_model(self, fan_q: np.ndarray) -> _search.Model:
+        """The compiled search's view of the model, with `fan_q` the look-alikes it expects."""
+        s = self.sensor
+        return _search.Model(
+            self.next_pose,
+            s.start,
+            s.cells,
+            s.p,
+            fan_q,
+            self.rewards,
+            self.config.reward.gamma,
+            self.world.width,
+        )
+
     def best_cells_in_view(self, probs: np.ndarray) -> np.ndarray:
         """`find_target` for every pose at once."""
         return _search.best_cell_in_view(probs.ravel(), self.sensor.start, self.sensor.cells)

@@ -23,6 +23,7 @@ class TreeSearchPlanner:
     """Shared machinery of PO-UCT and POMCP: the node arrays, budgets, statistics, tree reuse."""
 
     keep_particles = False
+    owns_belief = False  # POMCP's tree, not the agent, updates the belief after a LOOK
 
     def __init__(self, model: PlanningModel, cfg: PlannerConfig | None = None, particles_per_node: int = 32):
         self.model = model
@@ -30,27 +31,37 @@ class TreeSearchPlanner:
         self.stats = PlanStats()
         self._rng = np.random.default_rng(self.cfg.seed)
         v = self.cfg.max_nodes
-        self._meta = np.zeros(2, dtype=np.int64)
-        self._node_n = np.zeros(v, dtype=np.int64)
-        self._q_n = np.zeros((v, len(Action)), dtype=np.int64)
-        self._q_v = np.zeros((v, len(Action)))
-        self._q_child = np.full((v, len(Action)), -1, dtype=np.int64)
-        self._edge_obs = np.zeros(v, dtype=np.int64)
-        self._edge_node = np.zeros(v, dtype=np.int64)
-        self._edge_next = np.zeros(v, dtype=np.int64)
         k = particles_per_node if self.keep_particles else 1
-        self._part = np.zeros((v if self.keep_particles else 1, k), dtype=np.int64)
-        self._part_n = np.zeros(v, dtype=np.int64)
+        self._tree = _search.Tree(
+            meta=np.zeros(2, dtype=np.int64),
+            node_n=np.zeros(v, dtype=np.int64),
+            q_n=np.zeros((v, len(Action)), dtype=np.int64),
+            q_v=np.zeros((v, len(Action))),
+            q_child=np.full((v, len(Action)), -1, dtype=np.int64),
+            edge_obs=np.zeros(v, dtype=np.int64),
+            edge_node=np.zeros(v, dtype=np.int64),
+            edge_next=np.zeros(v, dtype=np.int64),
+            part=np.zeros((v if self.keep_particles else 1, k), dtype=np.int64),
+            part_n=np.zeros(v, dtype=np.int64),
+        )
         self._root = -1
+        self._searched: tuple[_search.Model, _search.Root] | None = None  # the last plan's model and root
         self._guide = BeliefHeuristic(model)
         self._checking = False  # a FIND waits while the robot takes a good look at a candidate
         self._confirming = -1  # a FIND waits while the robot goes to look again at this cell
         sensor_reach = int(model.config.vision.max_range // model.world.cell_size)
-        self._leaf_reach = sensor_reach if self.cfg.leaf_value else -1
+        self._params = _search.Params(
+            c=float(self.cfg.exploration),
+            max_depth=int(self.cfg.max_depth),
+            explore=float(self.cfg.rollout_explore),
+            reach=sensor_reach if self.cfg.leaf_value else -1,
+            find_min=float(self.cfg.find_min_belief),
+            keep_particles=self.keep_particles,
+        )
 
     def reset(self) -> None:
         """Forget the tree (a new episode, or the belief was replaced)."""
-        self._meta[:] = 0
+        self._tree.meta[:] = 0
         self._root = -1
         self._checking, self._confirming = False, -1
 
@@ -58,78 +69,34 @@ class TreeSearchPlanner:
         return np.empty(0, dtype=np.int64)
 
     def plan(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None = None) -> Action:
-        if self._root < 0 or self._meta[0] > 0.9 * self.cfg.max_nodes:
+        if self._root < 0 or self._tree.meta[0] > 0.9 * self.cfg.max_nodes:
             self.reset()
             self._root = self._new_node()
         probs = belief.probabilities().ravel()
-        cdf = np.cumsum(probs)
-        pool = self._root_pool(belief)
-        find_cell = self.model.best_cells_in_view(probs)
-        fan_q = self.model.sensor.known_lookalike_q(lookalikes)
+        root = _search.Root(
+            pose, np.cumsum(probs), probs, self._root_pool(belief), self.model.best_cells_in_view(probs)
+        )
+        model = self.model.search_model(self._fan_q(lookalikes))
+        self._searched = (model, root)
         _search.seed(int(self._rng.integers(2**31)))
         start = time.perf_counter()
         sims, deepest = 0, 0
         budget = self.cfg.time_budget_s
         while True:
             n = _BATCH if budget > 0 else self.cfg.num_sims
-            deepest = max(deepest, self._run(n, pose, probs, cdf, pool, find_cell, fan_q))
+            deepest = max(deepest, int(_search.search(model, root, self._params, self._tree, self._root, n)))
             sims += n
             if budget <= 0 or time.perf_counter() - start >= budget:
                 break
         self._record(sims, deepest, time.perf_counter() - start)
         return self._best_action(belief, pose, lookalikes)
 
-    def _run(
-        self,
-        n: int,
-        pose: int,
-        probs: np.ndarray,
-        cdf: np.ndarray,
-        pool: np.ndarray,
-        find_cell: np.ndarray,
-        fan_q: np.ndarray,
-    ) -> int:
-        m, cfg = self.model, self.cfg
-        return int(
-            _search.search(
-                n,
-                self._root,
-                pose,
-                cdf,
-                probs,
-                pool,
-                find_cell,
-                cfg.find_min_belief,
-                m.next_pose,
-                m.sensor.start,
-                m.sensor.cells,
-                m.sensor.p,
-                fan_q,
-                m.rewards,
-                m.config.reward.gamma,
-                cfg.exploration,
-                cfg.max_depth,
-                m.world.width,
-                cfg.rollout_explore,
-                self._leaf_reach,
-                self._meta,
-                self._node_n,
-                self._q_n,
-                self._q_v,
-                self._q_child,
-                self._edge_obs,
-                self._edge_node,
-                self._edge_next,
-                self._part,
-                self._part_n,
-                self.keep_particles,
-            )
-        )
+    def _fan_q(self, lookalikes: LookalikeMap | None) -> np.ndarray:
+        """What a simulated LOOK detects besides the target: look-alikes already seen."""
+        return self.model.sensor.known_lookalike_q(lookalikes)
 
     def _new_node(self) -> int:
-        return int(
-            _search.new_node(self._meta, self._node_n, self._q_n, self._q_v, self._q_child, self._part_n)
-        )
+        return int(_search.new_node(self._tree))
 
     def _best_action(self, belief: Belief, pose: int, lookalikes: LookalikeMap | None) -> Action:
         """The action of highest value, with five rules from the belief heuristic.
@@ -169,8 +136,8 @@ class TreeSearchPlanner:
     ) -> Action:
         if self._guide.exhausted(probs, self.cfg.exhausted_mass):
             return self._guide.commit(probs, pose)
-        visits = self._q_n[self._root]
-        values = np.where(visits > 0, self._q_v[self._root], -np.inf)
+        visits = self._tree.q_n[self._root]
+        values = np.where(visits > 0, self._tree.q_v[self._root], -np.inf)
         best = Action(int(np.argmax(values)))
         guided = self._guide.plan(belief, pose, lookalikes)
         if values[best] < 0 and guided != Action.FIND:
@@ -209,14 +176,14 @@ class TreeSearchPlanner:
         return check
 
     def _record(self, sims: int, deepest: int, seconds: float) -> None:
-        r = self._root
+        r, t = self._root, self._tree
         self.stats = PlanStats(
             simulations=sims,
             depth=deepest,
             seconds=seconds,
-            nodes=int(self._meta[0]),
-            action_values={a.name: float(self._q_v[r, a]) for a in Action if self._q_n[r, a] > 0},
-            action_visits={a.name: int(self._q_n[r, a]) for a in Action},
+            nodes=int(t.meta[0]),
+            action_values={a.name: float(t.q_v[r, a]) for a in Action if t.q_n[r, a] > 0},
+            action_visits={a.name: int(t.q_n[r, a]) for a in Action},
         )
 
     def update(self, action: Action, observation: VisionObservation | None, belief: Belief) -> None:
@@ -226,11 +193,7 @@ class TreeSearchPlanner:
             self._root = -1
             return
         obs = self.tree_observation(observation, belief)
-        self._root = int(
-            _search.child_of(
-                self._root, int(action), obs, self._q_child, self._edge_obs, self._edge_node, self._edge_next
-            )
-        )
+        self._root = int(_search.child_of(self._tree, self._root, int(action), obs))
 
     @staticmethod
     def tree_observation(observation: VisionObservation | None, belief: Belief) -> int:
