@@ -14,7 +14,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pomdp_py's MOS impor
 
 
 def _bench(argv: list[str]) -> int:
-    names = ("speed", "solvers", "modality", "entropy", "perception")
+    names = ("speed", "solvers", "modality", "entropy", "particles", "perception")
     if not argv or argv[0] not in names:
         print(f"usage: legs bench {{{','.join(names)}}} [options]", file=sys.stderr)
         return 2
@@ -23,6 +23,10 @@ def _bench(argv: list[str]) -> int:
         from .experiments import speed
 
         return speed.main(rest)
+    if name == "particles":
+        from .experiments import particles
+
+        return particles.main(rest)
     if name == "perception":
         from .perception.bench import main_bench
 

@@ -88,7 +88,8 @@ def write_results(out: Path, report: str, rows: Sequence[dict[str, Any]], config
     flat = [{k: v for k, v in row.items() if not isinstance(v, list | dict)} for row in rows]
     if flat:
         with (out / "trials.csv").open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(flat[0]))
+            fields = list(dict.fromkeys(k for row in flat for k in row))  # rows of several kinds
+            writer = csv.DictWriter(f, fieldnames=fields)
             writer.writeheader()
             writer.writerows(flat)
 
