@@ -6,6 +6,15 @@ eye, shoulder and elbow) as axis; its opening is the spread of those vectors, an
     P_g(o_g | s) = exp(-theta_diff^2 / 2 sigma_g^2),   sigma_g = max(sigma_min, k * spread)
 where theta_diff is the angle between the axis and the ray from the wrist to the hypothesised
 target point: the cell centre at the height of the object there, or the floor.
+
+A cone read from one camera frame knows its direction across the image line of the arm far better
+than along it: moving the arm's landmarks along their pixels' rays (the depth a single view cannot
+measure) turns the axis within the plane through the camera centre, the wrist and the axis. Such a
+cone carries that plane's normal and its own opening within the plane, sigma_depth >= sigma_g, and
+theta_diff splits into its parts across (theta_x) and within (theta_d) that plane:
+    P_g(o_g | s) = exp(-theta_x^2 / 2 sigma_g^2 - theta_d^2 / 2 sigma_depth^2)
+which is Eq. 6 when sigma_depth = sigma_g (to second order in the angles); a cone without the
+plane (a drawn ray, the simulation) is scored by Eq. 6 itself.
 """
 
 from __future__ import annotations
@@ -30,6 +39,18 @@ class GestureCone:
     axis: np.ndarray  # (3,) unit
     sigma: float
     spread: float  # mean angle of the cone's vectors from the axis, radians
+    sigma_depth: float | None = None  # opening within the plane the camera cannot resolve, radians
+    depth_normal: np.ndarray | None = None  # (3,) unit normal of that plane
+
+
+def with_depth_uncertainty(cone: GestureCone, camera_centre: np.ndarray, sigma_depth: float) -> GestureCone:
+    """The cone with its opening within the plane through `camera_centre`, the apex and the axis
+    widened to sqrt(sigma_g^2 + sigma_depth^2); unchanged when the axis points at the camera."""
+    normal = np.cross(cone.apex - np.asarray(camera_centre, dtype=float), cone.axis)
+    if np.linalg.norm(normal) < 1e-9:
+        return cone
+    total = float(np.hypot(cone.sigma, sigma_depth))
+    return GestureCone(cone.apex, cone.axis, cone.sigma, cone.spread, total, unit(normal))
 
 
 def unit(v: np.ndarray) -> np.ndarray:
@@ -74,11 +95,27 @@ def cell_points(world: World) -> np.ndarray:
     )
 
 
+def split_angles(cone: GestureCone, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(theta_x, theta_d) in radians of the rays from the apex to `points` (N, 3): across the
+    cone's depth plane and, signed, within it (positive toward normal x axis)."""
+    if cone.depth_normal is None:
+        raise ValueError("this cone has no depth plane (sigma_depth is None)")
+    rays = unit(np.atleast_2d(points) - cone.apex)
+    n = cone.depth_normal
+    across = np.arcsin(np.clip(rays @ n, -1.0, 1.0))
+    within = rays - (rays @ n)[:, None] * n
+    along = np.arctan2(within @ np.cross(n, cone.axis), within @ cone.axis)
+    return across, along
+
+
 def gesture_loglik(cone: GestureCone, points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """(H, W) log P_g of Eq. 6 for each cell's target point (`cell_points`)."""
-    rays = points - cone.apex
-    theta = angle_between(rays, cone.axis[None, :])
-    return (-(theta**2) / (2 * cone.sigma**2)).reshape(shape)
+    """(H, W) log P_g of Eq. 6 for each cell's target point (`cell_points`); split into its parts
+    across and within the depth plane when the cone has one (module docstring)."""
+    if cone.sigma_depth is None or cone.depth_normal is None:
+        theta = angle_between(points - cone.apex, cone.axis[None, :])
+        return (-(theta**2) / (2 * cone.sigma**2)).reshape(shape)
+    across, along = split_angles(cone, points)
+    return (-(across**2) / (2 * cone.sigma**2) - along**2 / (2 * cone.sigma_depth**2)).reshape(shape)
 
 
 def sample_pointing_vectors(

@@ -22,6 +22,8 @@ USER_ERRORS: tuple[type[Exception], ...] = (ValueError, OSError)  # each module'
 
 def main_gesture(argv: Sequence[str]) -> int:
     """`legs gesture IMAGE [--intrinsics K] [--candidates U,V ...] [--json] [--annotate F]`"""
+    from .pose import PointingSettings
+
     parser = argparse.ArgumentParser(
         prog="legs gesture", description="Pointing gesture and cone from a frame."
     )
@@ -29,7 +31,9 @@ def main_gesture(argv: Sequence[str]) -> int:
     parser.add_argument(
         "--intrinsics", type=Path, help="JSON with fx, fy, cx, cy, width, height (default: a guess)"
     )
-    parser.add_argument("--depth", type=Path, help="metric depth, .npy (H, W) in metres, or 16-bit PNG in mm")
+    parser.add_argument(
+        "--depth", type=Path, help="aligned metric depth: 16-bit PNG in millimetres, or .npy (H, W) in metres"
+    )
     parser.add_argument(
         "--camera-pose", help="T_map_cam: JSON file, or 16 comma-separated numbers (row-major)"
     )
@@ -38,7 +42,14 @@ def main_gesture(argv: Sequence[str]) -> int:
         nargs="+",
         default=[],
         metavar="U,V",
-        help="pixel positions of candidate objects on the floor",
+        help="pixel positions of candidate objects on the floor (where each stands)",
+    )
+    parser.add_argument(
+        "--within",
+        type=float,
+        default=PointingSettings().pointed_within,
+        metavar="SIGMAS",
+        help="a candidate is pointed at when it lies within this many of the cone's sigmas (default 2)",
     )
     parser.add_argument("--pose-model", type=Path, help="MediaPipe PoseLandmarker .task (default: shipped)")
     parser.add_argument("--config", type=Path, help="LEGS config YAML (gesture group: sigma_min_deg, ...)")
@@ -58,7 +69,7 @@ def _gesture(args: argparse.Namespace) -> int:
     height, width = rgb.shape[:2]
     intrinsics = Intrinsics.load(args.intrinsics) if args.intrinsics else Intrinsics.guess(width, height)
     pose = CameraPose.parse(args.camera_pose) if args.camera_pose else None
-    depth = _read_depth(args.depth) if args.depth else None
+    depth = read_depth(args.depth) if args.depth else None
     cfg = (LegsConfig.load(args.config) if args.config else LegsConfig()).gesture
     model = args.pose_model or PerceptionSettings.from_env().pose_model
     result = point_from_frame(rgb, intrinsics, depth=depth, camera_pose=pose, model_path=model, cfg=cfg)
@@ -66,20 +77,23 @@ def _gesture(args: argparse.Namespace) -> int:
     scores = None
     if pixels is not None and not isinstance(result, NoGesture):
         scores = score_candidates(result, pixels, intrinsics, cfg)
-    report = gesture_report(result, intrinsics, scores, pose)
+    report = gesture_report(result, intrinsics, scores, pose, args.within)
     report["image"] = str(args.image)
+    report["intrinsics"] = "given" if args.intrinsics else "guessed (69 degree field of view)"
     if args.annotate:
-        write_rgb(args.annotate, draw_pointing(rgb, result, intrinsics, scores))
+        write_rgb(args.annotate, draw_pointing(rgb, result, intrinsics, scores, args.within))
         report["annotated"] = str(args.annotate)
     print(json.dumps(report, indent=2) if args.json else _gesture_text(report))
     return 0
 
 
 def gesture_report(
-    result: Any, intrinsics: Any, scores: Any = None, camera_pose: Any = None
+    result: Any, intrinsics: Any, scores: Any = None, camera_pose: Any = None, within: float = 2.0
 ) -> dict[str, Any]:
-    """The JSON-ready description of a Pointing or NoGesture (landmarks, vectors, cone, candidates)."""
-    from .pose import LANDMARK_NAMES, NoGesture, representation_cones
+    """The JSON-ready description of a Pointing or NoGesture: landmarks, the four vectors, the cone
+    (camera frame, and map frame given a camera pose), and the candidates with the one pointed at."""
+    from .landmarks import LANDMARK_NAMES
+    from .pose import NoGesture, image_ray, representation_cones
 
     report: dict[str, Any] = {"result": "no_gesture" if isinstance(result, NoGesture) else "pointing"}
     skeleton = result.skeleton
@@ -104,6 +118,8 @@ def gesture_report(
         "extension": {k: _r(v) for k, v in result.arm.extension.items()},
     }
     report["lift"] = result.lift
+    report["stature_m"] = _r(result.stature_m)
+    report["wrist_height_m"] = _r(result.floor.height(result.wrist))
     report["representations"] = {}
     for name, cone in representation_cones(result).items():
         hit = result.floor.intersect(cone.apex, cone.axis)[0]
@@ -118,11 +134,16 @@ def gesture_report(
             entry["floor_hit_map"] = _r(camera_pose.to_map(hit))
         report["representations"][name] = entry
     cone = result.cone
+    start, direction = image_ray(result, intrinsics)
     report["cone"] = {
         "apex_cam": _r(cone.apex),
         "axis_cam": _r(cone.axis),
         "sigma_deg": _r(np.degrees(cone.sigma)),
+        "sigma_depth_deg": None if cone.sigma_depth is None else _r(np.degrees(cone.sigma_depth)),
+        "depth_plane_normal_cam": None if cone.depth_normal is None else _r(cone.depth_normal),
         "spread_deg": _r(np.degrees(cone.spread)),
+        "floor_hit_cam": None if result.floor_hit is None else _r(result.floor_hit),
+        "image_ray": {"start_px": _r(start), "direction": _r(direction)},
         "frame": "camera (x right, y down, z forward)",
     }
     if result.cone_map is not None:
@@ -130,50 +151,93 @@ def gesture_report(
             "apex": _r(result.cone_map.apex),
             "axis": _r(result.cone_map.axis),
             "sigma_deg": _r(np.degrees(result.cone_map.sigma)),
+            "floor_hit": None if result.floor_hit_map is None else _r(result.floor_hit_map),
             "frame": "map (z up, metres)",
         }
     if scores is not None:
-        report["candidates"] = [
-            {
-                "pixel": _r(scores.pixels[i]),
-                "floor_point_cam": _r(scores.floor_points[i]),
-                "angles_deg": {k: _r(v[i]) for k, v in scores.angles_deg.items()},
-                "likelihood": _r(scores.likelihood[i]),
-                "probability": _r(scores.probability[i]),
-            }
-            for i in range(len(scores.pixels))
-        ]
+        report.update(_candidates_report(scores, within))
     return report
+
+
+def _candidates_report(scores: Any, within: float) -> dict[str, Any]:
+    candidates = [
+        {
+            "pixel": _r(scores.pixels[i]),
+            "floor_point_cam": _r(scores.floor_points[i]),
+            "angle_deg": _r(scores.angles_deg["cone"][i]),
+            "across_deg": _r(scores.across_deg[i]),
+            "along_deg": _r(scores.along_deg[i]),
+            "image_angle_deg": _r(scores.image_angle_deg[i]),
+            "sigmas": _r(scores.sigmas[i]),
+            "inside_sigma": bool(scores.sigmas[i] <= 1.0),
+            "angles_deg": {k: _r(v[i]) for k, v in scores.angles_deg.items()},
+            "likelihood": _r(scores.likelihood[i]),
+            "probability": _r(scores.probability[i]),
+        }
+        for i in range(len(scores.pixels))
+    ]
+    best, margin = scores.pointed(within)
+    if best is None:
+        pointed: dict[str, Any] = {
+            "candidate": None,
+            "reason": f"no candidate within {within:g} sigmas of the cone",
+        }
+    else:
+        pointed = {
+            "candidate": best,
+            "pixel": _r(scores.pixels[best]),
+            "probability": _r(scores.probability[best]),
+            "margin_loglik": None if not np.isfinite(margin) else _r(margin),
+        }
+    pointed["within_sigmas"] = within
+    return {"candidates": candidates, "pointed": pointed}
 
 
 def _gesture_text(report: dict[str, Any]) -> str:
     if report["result"] == "no_gesture":
         return f"no gesture: {report['reason']}"
-    lines = [f"pointing with the {report['arm']['side']} arm (confidence {report['arm']['confidence']:.2f})"]
+    lines = [
+        f"pointing with the {report['arm']['side']} arm (confidence {report['arm']['confidence']:.2f}), "
+        f"depth from {report['lift']}, wrist {report['wrist_height_m']:.2f} m above the floor"
+    ]
     for name, rep in report["representations"].items():
         lines.append(
             f"  {name:9s} direction {rep['direction_cam']}  floor hit at pixel {rep['floor_hit_px']}"
         )
+    cone = report["cone"]
     lines.append(
-        f"  cone sigma {report['cone']['sigma_deg']:.1f} deg, spread {report['cone']['spread_deg']:.1f} deg"
+        f"  cone sigma {cone['sigma_deg']:.1f} deg across, {cone['sigma_depth_deg'] or cone['sigma_deg']:.1f}"
+        f" deg in depth, spread {cone['spread_deg']:.1f} deg"
     )
-    for c in report.get("candidates", []):
+    for i, c in enumerate(report.get("candidates", [])):
         lines.append(
-            f"  candidate {c['pixel']}: P_g {c['likelihood']:.3f}, probability {c['probability']:.3f}"
+            f"  candidate {i} {c['pixel']}: {c['angle_deg']:.1f} deg off the axis "
+            f"({c['image_angle_deg']:.1f} in the image), {c['sigmas']:.2f} sigma, P_g {c['likelihood']:.3f}, "
+            f"probability {c['probability']:.3f}"
+        )
+    if "pointed" in report:
+        p = report["pointed"]
+        lines.append(
+            f"  pointed at: candidate {p['candidate']} (margin {p['margin_loglik']} in log P_g)"
+            if p["candidate"] is not None
+            else f"  pointed at: nothing ({p['reason']})"
         )
     return "\n".join(lines)
 
 
-def _read_depth(path: Path) -> np.ndarray:
-    """Metric depth in metres from .npy (metres) or a 16-bit PNG (millimetres, RealSense convention)."""
+def read_depth(path: Path) -> np.ndarray:
+    """Metric depth in metres from a 16-bit PNG (millimetres, RealSense and Spot convention; 0 =
+    no reading) or .npy (metres)."""
     if path.suffix == ".npy":
         return np.load(path).astype(float)
     import cv2
 
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if raw is None or raw.ndim != 2:
+    if raw is None or raw.ndim != 2 or raw.dtype != np.uint16:
+        found = "unreadable" if raw is None else f"{raw.dtype} with shape {raw.shape}"
         raise ValueError(
-            f"{path}: expected a single-channel depth image (16-bit PNG in mm) or .npy in metres"
+            f"{path}: expected a single-channel 16-bit depth image in millimetres (or .npy in metres), "
+            f"got {found} (a colour-mapped depth preview is not metric depth)"
         )
     return raw.astype(float) / 1000.0
 

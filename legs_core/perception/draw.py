@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..observation.gesture import unit
+from ..observation.gesture import GestureCone, unit
 from .camera import Intrinsics
-from .pose import BODY_EDGES, CandidateScores, NoGesture, Pointing
+from .landmarks import BODY_EDGES
+from .pose import CandidateScores, NoGesture, Pointing
 
 COLOURS = {  # RGB
     "eye": (230, 60, 60),
@@ -60,8 +61,10 @@ def draw_pointing(
     result: Pointing | NoGesture,
     intrinsics: Intrinsics,
     candidates: CandidateScores | None = None,
+    within: float = 2.0,
 ) -> np.ndarray:
-    """Skeleton, the four single vectors and the cone over the frame, candidates with their P."""
+    """Skeleton, the four single vectors and the cone over the frame down to where they meet the
+    floor, candidates with their P (the one pointed at, within `within` sigmas, in green)."""
     import cv2
 
     out = rgb.copy()
@@ -78,9 +81,12 @@ def draw_pointing(
         _draw_ray(out, result, intrinsics, vector, COLOURS[name], 2)
     _draw_ray(out, result, intrinsics, result.cone.axis, COLOURS["cone"], 3)
     if candidates is not None:
-        for (u, v), p in zip(candidates.pixels, candidates.probability, strict=True):
+        pointed, _ = candidates.pointed(within)
+        for i, ((u, v), p) in enumerate(zip(candidates.pixels, candidates.probability, strict=True)):
             centre = (round(u), round(v))
-            cv2.circle(out, centre, 12, (255, 255, 255), 2)
+            cv2.circle(
+                out, centre, 12, COLOURS["cone"] if i == pointed else (255, 255, 255), 2 + 2 * (i == pointed)
+            )
             cv2.putText(
                 out,
                 f"{p:.2f}",
@@ -147,25 +153,38 @@ def _draw_ray(
         cv2.arrowedLine(out, _px(start), _px(end), colour, width, tipLength=0.03)
 
 
+def cone_boundary(cone: GestureCone, n: int = 48) -> np.ndarray:
+    """(n, 3) unit directions on the cone's one-sigma boundary: sigma_g across its depth plane,
+    sigma_depth within it (a circle of sigma_g without a depth plane)."""
+    axis = cone.axis
+    across = cone.depth_normal
+    if across is None:
+        across = unit(np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0]))
+    within = np.cross(across, axis)
+    sigma_within = cone.sigma if cone.sigma_depth is None else cone.sigma_depth
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)[:, None]
+    return unit(
+        axis + np.tan(sigma_within) * np.cos(phi) * within + np.tan(cone.sigma) * np.sin(phi) * across
+    )
+
+
 def _draw_cone(out: np.ndarray, result: Pointing, k: Intrinsics) -> None:
-    """The cone's surface from the wrist to the floor, shaded: the hull of its projected boundary."""
+    """The cone's one-sigma surface from the wrist to the floor, shaded (the hull of its projected
+    boundary), and a ring where its axis meets the floor."""
     import cv2
 
-    axis = result.cone.axis
-    e1 = unit(np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0]))
-    e2 = np.cross(axis, e1)
-    phi = np.linspace(0, 2 * np.pi, 48, endpoint=False)[:, None]
-    sigma = result.cone.sigma
-    boundary = np.cos(sigma) * axis + np.sin(sigma) * (np.cos(phi) * e1 + np.sin(phi) * e2)
-    ends = np.array([_ray_end(result, d) for d in boundary])
+    ends = np.array([_ray_end(result, d) for d in cone_boundary(result.cone)])
     pixels = k.project(np.vstack([result.wrist[None], ends]))
     pixels = pixels[np.isfinite(pixels).all(axis=1)]
-    if len(pixels) < 3:
-        return
-    hull = cv2.convexHull(np.round(pixels).astype(np.int32))
-    layer = out.copy()
-    cv2.fillPoly(layer, [hull], COLOURS["cone"])
-    cv2.addWeighted(layer, 0.3, out, 0.7, 0, dst=out)
+    if len(pixels) >= 3:
+        hull = cv2.convexHull(np.round(pixels).astype(np.int32))
+        layer = out.copy()
+        cv2.fillPoly(layer, [hull], COLOURS["cone"])
+        cv2.addWeighted(layer, 0.3, out, 0.7, 0, dst=out)
+    if result.floor_hit is not None:
+        hit = k.project(result.floor_hit[None])[0]
+        if np.isfinite(hit).all():
+            cv2.circle(out, _px(hit), 9, COLOURS["cone"], 3)
 
 
 def _draw_legend(out: np.ndarray, result: Pointing) -> None:
@@ -174,14 +193,18 @@ def _draw_legend(out: np.ndarray, result: Pointing) -> None:
     lines = [(f"{name}-wrist", COLOURS[name]) for name in result.vectors]
     lines.append(
         (
-            f"cone sigma {np.degrees(result.cone.sigma):.1f} deg, {result.arm.side} arm "
-            f"({result.arm.confidence:.2f})",
+            f"cone sigma {np.degrees(result.cone.sigma):.1f} deg ({_depth_sigma_deg(result.cone)} in depth), "
+            f"{result.arm.side} arm",
             COLOURS["cone"],
         )
     )
-    cv2.rectangle(out, (4, 6), (470, 14 + 24 * len(lines)), (20, 20, 20), -1)
+    cv2.rectangle(out, (4, 6), (560, 14 + 24 * len(lines)), (20, 20, 20), -1)
     for i, (text, colour) in enumerate(lines):
         cv2.putText(out, text, (12, 28 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2)
+
+
+def _depth_sigma_deg(cone: GestureCone) -> str:
+    return "-" if cone.sigma_depth is None else f"{np.degrees(cone.sigma_depth):.1f}"
 
 
 def _px(p: np.ndarray) -> tuple[int, int]:

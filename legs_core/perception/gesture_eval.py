@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config import GestureConfig
-from ..observation.gesture import GestureCone, angle_between, gesture_cone, single_vector_cone
+from ..observation.gesture import GestureCone, angle_between, gesture_cone, single_vector_cone, unit
 from .dataset import ReferenceSample
-from .pose import ARMS, DEFAULT_GESTURE, Skeleton, arm_extension, pointing_vectors, pose_estimator
+from .landmarks import ARMS, HIPS, SHOULDERS
+from .pose import DEFAULT_GESTURE, Skeleton, pointing_vectors, pose_estimator
 
 COVERAGE_THRESHOLD = 0.25
 GRID = 24
@@ -66,9 +67,21 @@ class GestureEvaluation:
         return self.n_detected / self.n_samples if self.n_samples else float("nan")
 
 
+def image_extension(skeleton: Skeleton, side: str) -> float:
+    """How far the wrist stands off the torso's axis in the image, over the arm's image length."""
+    shoulder, elbow, wrist, _ = ARMS[side]
+    points = skeleton.pixels
+    top = points[list(SHOULDERS)].mean(axis=0)
+    axis = unit(points[list(HIPS)].mean(axis=0) - top)
+    offset = points[wrist] - top
+    distance = np.linalg.norm(offset - (offset @ axis) * axis)
+    length = np.linalg.norm(points[elbow] - points[shoulder]) + np.linalg.norm(points[wrist] - points[elbow])
+    return float(distance / max(float(length), 1e-9))
+
+
 def image_plane_cones(skeleton: Skeleton, cfg: GestureConfig) -> dict[str, GestureCone]:
     """The four single-vector cones and the gesture cone between pixel landmarks (z = 0)."""
-    side = max(ARMS, key=lambda s: arm_extension(skeleton, s))  # a pointing frame: the more extended arm
+    side = max(ARMS, key=lambda s: image_extension(skeleton, s))  # a pointing frame: the more extended arm
     points = np.column_stack([skeleton.pixels, np.zeros(len(skeleton.pixels))])
     vectors = pointing_vectors(points, side)
     wrist = points[ARMS[side][2]]

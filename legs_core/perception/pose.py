@@ -1,30 +1,37 @@
-"""Pointing from camera frames: MediaPipe pose landmarks -> the pointing arm -> the gesture cone (Eq. 6).
+"""Pointing from camera frames: MediaPipe pose landmarks -> the pointing arm in 3D -> the gesture cone.
 
 Pipeline (`point_from_frame`):
 1. `PoseEstimator.detect`: MediaPipe Tasks PoseLandmarker (IMAGE mode) gives 33 landmarks in
    pixels and in metres ("world landmarks": hip-centred, camera-aligned axes, body-sized).
-2. `choose_pointing_arm`: the extended arm is the one whose wrist lies farther from the torso's
-   axis, relative to the arm's length, averaged over the image and the world landmarks.
-3. `lift_skeleton`: the metric skeleton is placed in the camera frame. With a depth image, each
-   landmark with valid depth is back-projected. Otherwise the world landmarks are translated so
-   that they project onto the pixel landmarks (a least-squares PnP with the rotation known, as the
-   world landmarks are camera-aligned); the floor plane then fixes the remaining error of body
-   scale: with a camera pose the floor is the map's z = 0 and the skeleton is scaled so that its
-   soles stand on it; without one, the floor is the plane through the soles (heels and toes),
-   normal to the body's feet-to-shoulders axis (a standing person).
+2. `choose_pointing_arm`: the extended arm is the one whose wrist lies, in the image, farther from
+   where the wrist of that arm hanging straight down would be (its length from the stature, the
+   vertical from the floor), over that hanging arm's image length. Measured against the hanging
+   arm's own projection, an arm reaching toward the camera counts as extended although it looks
+   short, and the camera's tilt does not make a hanging arm look raised.
+3. `legs_core.perception.lift.lift_skeleton`: the skeleton in metres in the camera frame; the
+   pointing arm's depth comes from its foreshortening against its length from body proportions
+   (Taylor 2000), or from an aligned metric depth image.
 4. The four single vectors (eye-, nose-, shoulder-, elbow-to-wrist; the eye on the pointing arm's
-   side) and the cone of Eq. 6 come from `legs_core.observation.gesture.gesture_cone`; the cone's
-   axis meets the floor where the person points; with a camera pose the cone is also given in the
-   map frame, which is the observation the POMDP consumes (`gesture_loglik`).
+   side) and the cone of Eq. 6 (`legs_core.observation.gesture.gesture_cone`); its opening within
+   the plane that one camera cannot resolve (through the camera centre, the wrist and the axis) is
+   widened by the spread of the axis when the arm is rebuilt under the noise model of
+   `lift.LiftSettings` (`with_depth_uncertainty`): candidates on one image line from the hand score
+   alike unless the arm's foreshortening tells them apart. With a camera pose the cone is also
+   given in the map frame, the observation the POMDP consumes (`gesture_loglik`).
 A frame with no person, or no arm distinctly extended, gives `NoGesture` with the reason.
 """
 
 from __future__ import annotations
 
 import atexit
+import os
+import re
+import sys
+import tempfile
 import threading
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -32,87 +39,33 @@ import numpy as np
 
 from ..config import GestureConfig
 from ..observation.gesture import (
+    CONE_VECTORS,
     REPRESENTATIONS,
     GestureCone,
     angle_between,
     gesture_cone,
     gesture_loglik,
     single_vector_cone,
+    split_angles,
     unit,
+    with_depth_uncertainty,
 )
 from .camera import CameraPose, Intrinsics, Plane
+from .landmarks import ARMS, NOSE, Skeleton
+from .lift import (
+    FOREARM_RATIO,
+    UPPER_ARM_RATIO,
+    LiftSettings,
+    body_points,
+    lift_skeleton,
+    perturbed_arms,
+    stature,
+)
 from .settings import shipped_pose_model
 
 DEFAULT_GESTURE = GestureConfig()
-LANDMARK_NAMES = (
-    "nose",
-    "left_eye_inner",
-    "left_eye",
-    "left_eye_outer",
-    "right_eye_inner",
-    "right_eye",
-    "right_eye_outer",
-    "left_ear",
-    "right_ear",
-    "mouth_left",
-    "mouth_right",
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_pinky",
-    "right_pinky",
-    "left_index",
-    "right_index",
-    "left_thumb",
-    "right_thumb",
-    "left_hip",
-    "right_hip",
-    "left_knee",
-    "right_knee",
-    "left_ankle",
-    "right_ankle",
-    "left_heel",
-    "right_heel",
-    "left_foot_index",
-    "right_foot_index",
-)  # MediaPipe's 33 pose landmarks, in index order
-NOSE = 0
-ARMS = {  # side -> (shoulder, elbow, wrist, eye) MediaPipe landmark indices
-    "left": (11, 13, 15, 2),
-    "right": (12, 14, 16, 5),
-}
-HIPS = (23, 24)
-SHOULDERS = (11, 12)
-SOLES = (29, 30, 31, 32)  # heels and foot tips: on the floor while the person stands
-SOLE_HEIGHT_M = 0.025  # those landmarks sit on the foot, about 2-3 cm above the floor
-BODY_EDGES = (
-    (11, 12),
-    (11, 13),
-    (13, 15),
-    (12, 14),
-    (14, 16),
-    (11, 23),
-    (12, 24),
-    (23, 24),
-    (23, 25),
-    (25, 27),
-    (27, 29),
-    (29, 31),
-    (27, 31),
-    (24, 26),
-    (26, 28),
-    (28, 30),
-    (30, 32),
-    (28, 32),
-    (0, 2),
-    (0, 5),
-    (2, 7),
-    (5, 8),
-    (9, 10),
-)
+NATIVE_NOISE = re.compile(r"^(INFO: |WARNING: |[IW]\d{4} )")  # LiteRT/TFLite and absl INFO, WARNING
+_FD2_LOCK = threading.Lock()
 
 
 class PoseError(ValueError):
@@ -121,23 +74,14 @@ class PoseError(ValueError):
 
 @dataclass(frozen=True)
 class PointingSettings:
-    """Thresholds of the pointing-arm choice; extension is wrist-to-torso-axis distance / arm length."""
+    """The pointing-arm choice (extension: `arm_extension`) and the lift's noise model."""
 
     min_visibility: float = 0.5  # shoulder, elbow and wrist must be at least this visible
-    min_extension: float = 0.5  # below this on both arms the hands rest by the body: no pointing
+    min_extension: float = 0.3  # below this on both arms the hands hang by the body: no pointing
     extension_scale: float = 0.1  # extension margin between the arms that gives confidence 0.73
     min_confidence: float = 0.6  # both arms extended alike: ambiguous, no pointing
-    depth_window: int = 5  # pixels: median depth over this square around a landmark
-
-
-@dataclass(frozen=True)
-class Skeleton:
-    """One person's 33 MediaPipe pose landmarks."""
-
-    pixels: np.ndarray  # (33, 2) image positions in pixels
-    visibility: np.ndarray  # (33,) in [0, 1]
-    world: np.ndarray  # (33, 3) metres, origin between the hips, camera-aligned axes
-    image_size: tuple[int, int]  # (width, height)
+    pointed_within: float = 2.0  # a candidate is pointed at within this many sigmas of the cone
+    lift: LiftSettings = field(default_factory=LiftSettings)
 
 
 @dataclass(frozen=True)
@@ -155,10 +99,11 @@ class Pointing:
     arm: ArmChoice
     points_cam: np.ndarray  # (33, 3) landmarks in the camera frame, metres
     vectors: Mapping[str, np.ndarray]  # representation -> unit vector ending at the wrist, camera frame
-    cone: GestureCone  # Eq. 6, camera frame
+    cone: GestureCone  # Eq. 6 with its depth plane, camera frame
     floor: Plane  # the floor, camera frame
     floor_hit: np.ndarray | None  # where the cone's axis meets the floor, camera frame
-    lift: str  # "depth" or "floor-plane": how the skeleton was placed in metres
+    lift: str  # how the arm got its depth: "foreshortening", "depth", "depth+foreshortening"
+    stature_m: float
     cone_map: GestureCone | None = None  # the observation o_g in the map frame, given a camera pose
     floor_hit_map: np.ndarray | None = None
 
@@ -177,13 +122,53 @@ class NoGesture:
 
 @dataclass(frozen=True)
 class CandidateScores:
-    """Candidates on the floor (pixels) scored against a pointing gesture, Eq. 6."""
+    """Candidates on the floor (pixels) scored against a pointing gesture."""
 
     pixels: np.ndarray  # (N, 2)
     floor_points: np.ndarray  # (N, 3) camera frame; NaN where the pixel's ray misses the floor
-    angles_deg: Mapping[str, np.ndarray]  # representation or "cone" -> (N,) angle off its axis
-    likelihood: np.ndarray  # (N,) P_g of Eq. 6 under the cone
+    angles_deg: Mapping[str, np.ndarray]  # representation or "cone" -> (N,) 3D angle off its axis
+    across_deg: np.ndarray  # (N,) the cone's angle split: across its depth plane...
+    along_deg: np.ndarray  # (N,) ...and within it (the depth one camera frame hardly measures)
+    image_angle_deg: np.ndarray  # (N,) in the image, between the drawn axis and the wrist->pixel line
+    sigmas: np.ndarray  # (N,) sqrt(-2 log P_g): how many of the cone's sigmas off its axis
+    likelihood: np.ndarray  # (N,) P_g under the cone
     probability: np.ndarray  # (N,) likelihood normalised over the candidates (uniform prior)
+
+    def pointed(self, within: float) -> tuple[int | None, float]:
+        """The best candidate if it lies within `within` sigmas of the cone (else None), and its
+        margin: log P_g(best) - log P_g(second best); inf with one candidate."""
+        order = np.argsort(-self.likelihood)
+        best = int(order[0])
+        if not self.sigmas[best] <= within:
+            return None, 0.0
+        if len(order) == 1:
+            return best, float("inf")
+        second = float(self.likelihood[order[1]])
+        margin = np.log(self.likelihood[best]) - (np.log(second) if second > 0 else -np.inf)
+        return best, float(margin)
+
+
+@contextmanager
+def quiet_native_logs() -> Iterator[None]:
+    """Keep MediaPipe's native INFO and WARNING lines (LiteRT, TFLite, absl: about 50 a run) off the
+    terminal. They are written to file descriptor 2 whatever GLOG_minloglevel or
+    TF_CPP_MIN_LOG_LEVEL say, so fd 2 is caught while MediaPipe runs and every other line
+    (errors, and whatever another thread wrote meanwhile) is passed on afterwards."""
+    with _FD2_LOCK, tempfile.TemporaryFile() as sink:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines = sink.read().decode(errors="replace").splitlines(keepends=True)
+            kept = "".join(line for line in lines if not NATIVE_NOISE.match(line))
+            if kept:
+                os.write(2, kept.encode())
 
 
 class PoseEstimator:
@@ -194,17 +179,19 @@ class PoseEstimator:
             raise PoseError(
                 f"pose model {model_path}: no such file; expected a MediaPipe PoseLandmarker .task"
             )
-        from mediapipe.tasks.python import BaseOptions, vision
+        self._landmarker = None
+        with quiet_native_logs():
+            from mediapipe.tasks.python import BaseOptions, vision
 
-        options = vision.PoseLandmarkerOptions(
-            base_options=BaseOptions(model_asset_path=str(model_path)),
-            running_mode=vision.RunningMode.IMAGE,
-            num_poses=1,
-        )
-        try:
-            self._landmarker = vision.PoseLandmarker.create_from_options(options)
-        except (RuntimeError, ValueError) as exc:
-            raise PoseError(f"pose model {model_path}: MediaPipe cannot load it ({exc})") from None
+            options = vision.PoseLandmarkerOptions(
+                base_options=BaseOptions(model_asset_path=str(model_path)),
+                running_mode=vision.RunningMode.IMAGE,
+                num_poses=1,
+            )
+            try:
+                self._landmarker = vision.PoseLandmarker.create_from_options(options)
+            except (RuntimeError, ValueError) as exc:
+                raise PoseError(f"pose model {model_path}: MediaPipe cannot load it ({exc})") from None
         self._lock = threading.Lock()  # the landmarker is not safe to call from two threads at once
         # Close explicitly (mediapipe 1.2.3 prints a TypeError from __del__ otherwise), and before
         # interpreter exit shuts down the thread pool that mediapipe's close() runs on: callbacks
@@ -216,7 +203,7 @@ class PoseEstimator:
         import mediapipe as mp
 
         frame = _check_rgb(rgb)
-        with self._lock:
+        with self._lock, quiet_native_logs():
             result = self._landmarker.detect(mp.Image(image_format=mp.ImageFormat.SRGB, data=frame))
         if not result.pose_landmarks:
             return None
@@ -231,7 +218,8 @@ class PoseEstimator:
 
     def close(self) -> None:
         if self._landmarker is not None:
-            self._landmarker.close()
+            with quiet_native_logs():
+                self._landmarker.close()
             self._landmarker = None
 
 
@@ -245,24 +233,27 @@ def _pose_estimator(model_path: Path) -> PoseEstimator:
     return PoseEstimator(model_path)
 
 
-def arm_extension(skeleton: Skeleton, side: str) -> float:
-    """How far the wrist stands off the torso's axis, over the arm's length (image and world, averaged)."""
-    shoulder, elbow, wrist, _ = ARMS[side]
-    values = []
-    for points in (skeleton.pixels, skeleton.world):
-        top = points[list(SHOULDERS)].mean(axis=0)
-        bottom = points[list(HIPS)].mean(axis=0)
-        axis = unit(bottom - top)
-        offset = points[wrist] - top
-        distance = np.linalg.norm(offset - (offset @ axis) * axis)
-        upper = float(np.linalg.norm(points[elbow] - points[shoulder]))
-        length = upper + float(np.linalg.norm(points[wrist] - points[elbow]))
-        values.append(float(distance) / max(length, 1e-9))
-    return float(np.mean(values))
+def arm_extension(
+    skeleton: Skeleton, points: np.ndarray, floor: Plane, intrinsics: Intrinsics, side: str
+) -> float:
+    """Image distance from the wrist to where it would be were the arm hanging straight down (its
+    length from the stature), over the hanging arm's image length: about 0 for a hanging arm, about
+    sin(elevation) for an arm raised in the image plane, large for one reaching toward the camera."""
+    shoulder, _, wrist, _ = ARMS[side]
+    length = (UPPER_ARM_RATIO + FOREARM_RATIO) * stature(points, floor)
+    hanging = points[shoulder] - length * floor.normal
+    top, bottom = intrinsics.project(np.stack([points[shoulder], hanging]))
+    span = float(np.linalg.norm(bottom - top))
+    if not np.isfinite(span) or span < 1e-6:
+        return 0.0
+    return float(np.linalg.norm(skeleton.pixels[wrist] - bottom)) / span
 
 
 def choose_pointing_arm(
-    skeleton: Skeleton, settings: PointingSettings = PointingSettings()
+    skeleton: Skeleton,
+    intrinsics: Intrinsics,
+    floor: Plane | None = None,
+    settings: PointingSettings = PointingSettings(),
 ) -> ArmChoice | NoGesture:
     """The extended arm, with confidence sigmoid(margin / scale) over the other arm's extension."""
     visible = [
@@ -272,79 +263,39 @@ def choose_pointing_arm(
     ]
     if not visible:
         return NoGesture("no arm visible enough (shoulder, elbow and wrist)", skeleton)
-    extension = {side: arm_extension(skeleton, side) for side in ARMS}
+    points, body_floor = body_points(skeleton, intrinsics, floor)
+    extension = {side: arm_extension(skeleton, points, body_floor, intrinsics, side) for side in ARMS}
     best = max(visible, key=lambda side: extension[side])
     other = [side for side in visible if side != best]
     margin = extension[best] - extension[other[0]] if other else extension[best]
     confidence = float(1.0 / (1.0 + np.exp(-margin / settings.extension_scale)))
-    choice = ArmChoice(best, confidence, extension)
     if extension[best] < settings.min_extension:
         return NoGesture(
             f"no arm extended (extension {extension[best]:.2f} < {settings.min_extension})", skeleton
         )
     if confidence < settings.min_confidence:
         return NoGesture(f"both arms extended alike (confidence {confidence:.2f}): ambiguous", skeleton)
-    return choice
-
-
-def anchor_world_landmarks(skeleton: Skeleton, intrinsics: Intrinsics) -> np.ndarray:
-    """(33, 3) camera-frame skeleton: world landmarks plus the translation t that best projects them
-    onto the pixel landmarks. With u' = (u - cx) / fx, the projection u'(Z + t_z) = X + t_x is
-    linear in t, so t solves a visibility-weighted least-squares problem. Each landmark then keeps
-    its depth but moves onto its pixel's ray: image positions are more accurate than the model's
-    metric x, y, and the apex of the cone must project onto the wrist seen in the frame."""
-    uv = (skeleton.pixels - [intrinsics.cx, intrinsics.cy]) / [intrinsics.fx, intrinsics.fy]
-    w = np.sqrt(np.clip(skeleton.visibility, 0.05, 1.0))
-    rows_x = np.stack([np.ones_like(w), np.zeros_like(w), -uv[:, 0]], axis=1)
-    rows_y = np.stack([np.zeros_like(w), np.ones_like(w), -uv[:, 1]], axis=1)
-    a = np.concatenate([rows_x, rows_y]) * np.concatenate([w, w])[:, None]
-    b = np.concatenate(
-        [
-            uv[:, 0] * skeleton.world[:, 2] - skeleton.world[:, 0],
-            uv[:, 1] * skeleton.world[:, 2] - skeleton.world[:, 1],
-        ]
-    ) * np.concatenate([w, w])
-    t = np.linalg.lstsq(a, b, rcond=None)[0]
-    return intrinsics.backproject(skeleton.pixels, skeleton.world[:, 2] + t[2])
-
-
-def lift_skeleton(
-    skeleton: Skeleton,
-    intrinsics: Intrinsics,
-    floor: Plane | None = None,
-    depth: np.ndarray | None = None,
-    window: int = 5,
-) -> tuple[np.ndarray, Plane, str]:
-    """The skeleton in metres in the camera frame, the floor plane there, and how it was lifted.
-
-    Floor-plane assumption: with `floor` given (from the camera pose), the anchored skeleton is
-    scaled about the camera centre (which keeps its projection) until the soles touch the floor;
-    without it, the floor is taken through the soles, normal to the feet-to-shoulders axis.
-    """
-    points = anchor_world_landmarks(skeleton, intrinsics)
-    lift = "floor-plane"
-    if floor is not None:
-        sole = points[list(SOLES)].mean(axis=0)
-        scale = (SOLE_HEIGHT_M - floor.offset) / float(floor.normal @ sole)
-        if 0.25 < scale < 4.0:  # otherwise the feet are not on this floor (cut off, or a bad pose)
-            points = points * scale
-    if depth is not None:
-        measured = _landmark_depths(skeleton, depth, window)
-        valid = np.isfinite(measured)
-        points[valid] = intrinsics.backproject(skeleton.pixels[valid], measured[valid])
-        lift = "depth"
-    if floor is None:
-        sole = points[list(SOLES)].mean(axis=0)
-        up = unit(points[list(SHOULDERS)].mean(axis=0) - sole)
-        floor = Plane.through(sole - SOLE_HEIGHT_M * up, up)
-    return points, floor, lift
+    return ArmChoice(best, confidence, extension)
 
 
 def pointing_vectors(points: np.ndarray, side: str) -> dict[str, np.ndarray]:
-    """The four single vectors of section 4.1, each from its landmark to the wrist (unit, same frame)."""
+    """The four single vectors of section 4.1, each from its landmark to the wrist (unit, same
+    frame); `points` (..., 33, D) gives (..., D) vectors."""
     shoulder, elbow, wrist, eye = ARMS[side]
     origins = {"eye": eye, "nose": NOSE, "shoulder": shoulder, "elbow": elbow}
-    return {name: unit(points[wrist] - points[origins[name]]) for name in REPRESENTATIONS}
+    return {name: unit(points[..., wrist, :] - points[..., origins[name], :]) for name in REPRESENTATIONS}
+
+
+def depth_sigma(cone: GestureCone, copies: np.ndarray, side: str) -> float:
+    """RMS angle (radians) within the cone's depth plane between its axis and the axes of the
+    perturbed skeletons `copies` (samples, 33, 3): the depth one frame leaves open."""
+    plane = with_depth_uncertainty(cone, np.zeros(3), 0.0)
+    if plane.depth_normal is None:
+        return 0.0
+    vectors = pointing_vectors(copies, side)
+    axes = unit(np.mean([vectors[name] for name in CONE_VECTORS], axis=0))
+    _, along = split_angles(plane, cone.apex + axes)
+    return float(np.sqrt(np.mean(along**2)))
 
 
 def pointing_from_skeleton(
@@ -357,23 +308,49 @@ def pointing_from_skeleton(
     settings: PointingSettings = PointingSettings(),
 ) -> Pointing | NoGesture:
     """Steps 2-4 of the module docstring for a detected skeleton."""
-    arm = choose_pointing_arm(skeleton, settings)
+    floor = camera_pose.floor() if camera_pose is not None else None
+    arm = choose_pointing_arm(skeleton, intrinsics, floor, settings)
     if isinstance(arm, NoGesture):
         return arm
-    floor = camera_pose.floor() if camera_pose is not None else None
-    points, floor, lift = lift_skeleton(skeleton, intrinsics, floor, depth, settings.depth_window)
+    lifted = lift_skeleton(skeleton, intrinsics, arm.side, floor, depth, settings.lift)
+    points = lifted.points
     vectors = pointing_vectors(points, arm.side)
     wrist = points[ARMS[arm.side][2]]
     cone = gesture_cone(wrist, vectors, cfg)
-    hit = floor.intersect(wrist, cone.axis)[0]
+    copies = perturbed_arms(lifted, skeleton, intrinsics, arm.side, depth, settings.lift)
+    cone = with_depth_uncertainty(cone, np.zeros(3), depth_sigma(cone, copies, arm.side))
+    hit = lifted.floor.intersect(wrist, cone.axis)[0]
     floor_hit = None if np.isnan(hit).any() else hit
     cone_map = hit_map = None
     if camera_pose is not None:
-        cone_map = GestureCone(
-            camera_pose.to_map(wrist), camera_pose.directions_to_map(cone.axis), cone.sigma, cone.spread
-        )
+        cone_map = cone_to_map(cone, camera_pose)
         hit_map = None if floor_hit is None else camera_pose.to_map(floor_hit)
-    return Pointing(skeleton, arm, points, vectors, cone, floor, floor_hit, lift, cone_map, hit_map)
+    return Pointing(
+        skeleton,
+        arm,
+        points,
+        vectors,
+        cone,
+        lifted.floor,
+        floor_hit,
+        lifted.method,
+        lifted.stature_m,
+        cone_map,
+        hit_map,
+    )
+
+
+def cone_to_map(cone: GestureCone, camera_pose: CameraPose) -> GestureCone:
+    """A camera-frame cone in the map frame (its apex moved, its axis and depth plane rotated)."""
+    normal = None if cone.depth_normal is None else camera_pose.directions_to_map(cone.depth_normal)
+    return GestureCone(
+        camera_pose.to_map(cone.apex),
+        camera_pose.directions_to_map(cone.axis),
+        cone.sigma,
+        cone.spread,
+        cone.sigma_depth,
+        normal,
+    )
 
 
 def point_from_frame(
@@ -414,7 +391,7 @@ def score_candidates(
     pointing: Pointing, pixels: np.ndarray, intrinsics: Intrinsics, cfg: GestureConfig = DEFAULT_GESTURE
 ) -> CandidateScores:
     """Candidates given as pixels of objects standing on the floor: each pixel's ray meets the floor,
-    and P_g of Eq. 6 (`gesture_loglik`) scores that point under the cone."""
+    and P_g (`gesture_loglik`) scores that point under the cone."""
     uv = np.atleast_2d(np.asarray(pixels, dtype=float))
     points = pointing.floor.intersect(np.zeros(3), intrinsics.rays(uv))
     rays = points - pointing.wrist
@@ -426,7 +403,33 @@ def score_candidates(
     likelihood = np.where(np.isnan(loglik), 0.0, np.exp(loglik))
     total = likelihood.sum()
     probability = likelihood / total if total > 0 else np.full(len(uv), 1.0 / len(uv))
-    return CandidateScores(uv, points, angles, likelihood, probability)
+    if pointing.cone.depth_normal is not None:
+        across, along = (np.degrees(a) for a in split_angles(pointing.cone, points))
+    else:
+        across, along = angles["cone"], np.zeros(len(uv))
+    return CandidateScores(
+        uv,
+        points,
+        angles,
+        across,
+        along,
+        image_angles_deg(pointing, uv, intrinsics),
+        np.sqrt(np.where(np.isnan(loglik), np.inf, -2.0 * loglik)),
+        likelihood,
+        probability,
+    )
+
+
+def image_ray(pointing: Pointing, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """The cone's axis as the image shows it: the wrist's pixel and a unit 2D direction."""
+    start, ahead = intrinsics.project(np.stack([pointing.wrist, pointing.wrist + 0.1 * pointing.cone.axis]))
+    return start, unit(ahead - start)
+
+
+def image_angles_deg(pointing: Pointing, pixels: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
+    """(N,) degrees in the image between the axis's image ray and the lines wrist -> pixels."""
+    start, direction = image_ray(pointing, intrinsics)
+    return np.degrees(angle_between(np.atleast_2d(pixels) - start, direction[None, :]))
 
 
 def _check_rgb(rgb: np.ndarray) -> np.ndarray:
@@ -434,17 +437,3 @@ def _check_rgb(rgb: np.ndarray) -> np.ndarray:
     if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
         raise PoseError(f"expected an RGB uint8 frame (H, W, 3), got {frame.dtype} {frame.shape}")
     return np.ascontiguousarray(frame)
-
-
-def _landmark_depths(skeleton: Skeleton, depth: np.ndarray, window: int) -> np.ndarray:
-    """(33,) median valid depth (metres) around each landmark's pixel; NaN where none is valid."""
-    d = np.asarray(depth, dtype=float)
-    height, width = d.shape[:2]
-    half = window // 2
-    out = np.full(len(skeleton.pixels), np.nan)
-    for i, (u, v) in enumerate(np.round(skeleton.pixels).astype(int)):  # 33 landmarks, not a hot loop
-        patch = d[max(v - half, 0) : min(v + half + 1, height), max(u - half, 0) : min(u + half + 1, width)]
-        good = patch[np.isfinite(patch) & (patch > 0)]
-        if good.size:
-            out[i] = np.median(good)
-    return out

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from perception_synthetic import CAMERA, CUPS, INTRINSICS, person_landmarks, skeleton_of
 
-from legs_core.perception.pose import BODY_EDGES
+from legs_core.perception.landmarks import BODY_EDGES
 
 OUT = Path(__file__).parent / "data" / "gesture_synthetic"
 SCALE = 0.5  # frames at half the synthetic camera's 1280 x 720

@@ -12,11 +12,15 @@ from __future__ import annotations
 import numpy as np
 
 from legs_core.perception.camera import CameraPose, Intrinsics
-from legs_core.perception.pose import Skeleton
+from legs_core.perception.landmarks import Skeleton
+from legs_core.perception.lift import EYE_HEIGHT_RATIO, FOREARM_RATIO, UPPER_ARM_RATIO
 
 INTRINSICS = Intrinsics(900.0, 900.0, 640.0, 360.0, 1280, 720)
 CAMERA = CameraPose.looking_at(np.array([2.5, -1.0, 2.2]), np.array([2.5, 3.0, 0.6]))
 PERSON_FEET = np.array([2.5, 3.2])
+STATURE = 1.68 / EYE_HEIGHT_RATIO  # the synthetic person's eyes are 1.68 m above the floor
+UPPER_ARM, FOREARM = UPPER_ARM_RATIO * STATURE, FOREARM_RATIO * STATURE
+REACH = 0.995  # shoulder-wrist distance of the pointing arm, over the straight arm's length
 CUPS = np.array(
     [[1.4, 1.9, 0.0], [2.1, 1.5, 0.0], [2.9, 1.5, 0.0], [3.6, 1.9, 0.0]]
 )  # map frame, on the floor
@@ -49,10 +53,11 @@ def person_landmarks(feet: np.ndarray, target: np.ndarray | None, arm: str = "ri
         shoulder, elbow, wrist, eye = (11, 13, 15, 2) if side == "left" else (12, 14, 16, 5)
         if side == arm and target is not None:
             ray = (target - p[eye]) / np.linalg.norm(target - p[eye])
-            # the wrist where the eye-target line passes at arm's reach (0.58 m) from the shoulder
-            t = _reach(p[eye], ray, p[shoulder], 0.58)
+            # the wrist where the eye-target line passes at arm's reach from the shoulder, the
+            # elbow slightly bent outward; segment lengths in de Leva's proportions (lift.py)
+            t = _reach(p[eye], ray, p[shoulder], REACH * (UPPER_ARM + FOREARM))
             p[wrist] = p[eye] + t * ray
-            p[elbow] = p[shoulder] + 0.5 * (p[wrist] - p[shoulder]) + 0.03 * s * left
+            p[elbow] = _elbow(p[shoulder], p[wrist], s * left)
         else:
             p[elbow] = at(s * 0.23, 0.02, 1.13)
             p[wrist] = at(s * 0.24, 0.05, 0.86)
@@ -60,6 +65,15 @@ def person_landmarks(feet: np.ndarray, target: np.ndarray | None, arm: str = "ri
         for i in (17, 19, 21) if side == "left" else (18, 20, 22):
             p[i] = hand
     return p
+
+
+def _elbow(shoulder: np.ndarray, wrist: np.ndarray, outward: np.ndarray) -> np.ndarray:
+    """The elbow UPPER_ARM from the shoulder and FOREARM from the wrist, bent toward `outward`."""
+    span = wrist - shoulder
+    d = float(np.linalg.norm(span))
+    along = (UPPER_ARM**2 - FOREARM**2 + d**2) / (2 * d)
+    bend = outward - (outward @ span) / d**2 * span
+    return shoulder + along * span / d + np.sqrt(UPPER_ARM**2 - along**2) * bend / np.linalg.norm(bend)
 
 
 def _reach(origin: np.ndarray, ray: np.ndarray, centre: np.ndarray, radius: float) -> float:

@@ -20,6 +20,7 @@ from legs_core.config import GestureConfig
 from legs_core.observation.gesture import angle_between, cell_points, gesture_loglik
 from legs_core.perception.camera import CameraPose, Intrinsics
 from legs_core.perception.cli import main_gesture
+from legs_core.perception.landmarks import Skeleton
 from legs_core.perception.pose import (
     NoGesture,
     Pointing,
@@ -87,7 +88,17 @@ def test_map_cone_is_the_gesture_observation_of_the_pomdp(target: int) -> None:
     assert int(np.argmax(cup_logliks)) == target
 
 
+def depth_image(points_map: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """A metric depth image (0 = no reading) with each landmark's true depth around its pixel."""
+    depth = np.zeros((INTRINSICS.height, INTRINSICS.width))
+    truth = CAMERA.to_camera(points_map)
+    for (u, v), z in zip(np.round(skeleton.pixels).astype(int), truth[:, 2], strict=True):
+        depth[v - 1 : v + 2, u - 1 : u + 2] = z
+    return depth
+
+
 def test_cone_opening_grows_with_the_spread_of_the_vectors() -> None:
+    """Eq. 6: sigma_g follows the spread of the vectors (landmarks placed by depth, as measured)."""
     cfg = GestureConfig(sigma_min_deg=1.0)
     base = person_landmarks(PERSON_FEET, CUPS[1], "right")
     wrist = base[16]
@@ -101,8 +112,10 @@ def test_cone_opening_grows_with_the_spread_of_the_vectors() -> None:
         points = base.copy()
         points[14] += offset * sideways  # the elbow off the line one way, the eye the other
         points[5] -= offset * sideways
-        result = pointing_from_skeleton(skeleton_of(points), INTRINSICS, camera_pose=CAMERA, cfg=cfg)
-        assert isinstance(result, Pointing)
+        skeleton = skeleton_of(points)
+        depth = depth_image(points, skeleton)
+        result = pointing_from_skeleton(skeleton, INTRINSICS, depth=depth, camera_pose=CAMERA, cfg=cfg)
+        assert isinstance(result, Pointing) and result.lift == "depth"
         spreads.append(result.cone.spread)
         sigmas.append(result.cone.sigma)
     assert spreads[0] == pytest.approx(0.0, abs=1e-6)
@@ -133,9 +146,7 @@ def test_depth_places_the_landmarks_where_they_are() -> None:
     points = person_landmarks(PERSON_FEET, CUPS[2], "left")
     skeleton = skeleton_of(points)
     truth = CAMERA.to_camera(points)
-    depth = np.zeros((INTRINSICS.height, INTRINSICS.width))  # 0 = no reading
-    for (u, v), z in zip(np.round(skeleton.pixels).astype(int), truth[:, 2], strict=True):
-        depth[v - 1 : v + 2, u - 1 : u + 2] = z
+    depth = depth_image(points, skeleton)
     small_body = dataclasses.replace(skeleton, world=skeleton.world * 0.8)  # body model 20% too small
     result = pointing_from_skeleton(small_body, INTRINSICS, depth=depth)
     assert isinstance(result, Pointing) and result.lift == "depth"
