@@ -5,18 +5,23 @@ from __future__ import annotations
 import asyncio
 import re
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import APIRouter, File, HTTPException, Request, UploadFile, status
+from fastapi import APIRouter, File, Form, HTTPException, Request, UploadFile, status
 
 from ..grounding import drawn_ray_cone
 from ..models import ConeOut, GroundingOut, Instruction, Ray, SpeechOut
-from ..perception import image_gesture, transcribe
+from ..perception import image_gesture, parse_camera_pose, transcribe
 from ..session import cone_json
 from ..uploads import AUDIO, IMAGE, read_upload
-from .deps import Operator, SessionDep
+from .deps import OPERATOR_ERRORS, Operator, SessionDep, errors
 
-router = APIRouter(prefix="/api", tags=["input"], dependencies=[Operator])
+router = APIRouter(
+    prefix="/api",
+    tags=["input"],
+    dependencies=[Operator],
+    responses={**OPERATOR_ERRORS, **errors(413, 415, 503)},
+)
 
 
 @router.post(
@@ -50,15 +55,46 @@ async def gesture_ray(body: Ray, session: SessionDep) -> ConeOut:
     return ConeOut(**cone_json(cone))
 
 
-@router.post("/gesture/image", summary="A photo of the person pointing, taken by the robot's camera")
+class GestureImageOut(ConeOut):
+    """The cone added to the belief (or, with apply false, only read), and what placed it."""
+
+    applied: bool
+    reading: dict[str, Any]
+
+
+@router.post(
+    "/gesture/image",
+    summary="A photo of the person pointing: placed by the robot's camera pose, or by the pose "
+    "the operator sets for it; checked for plausibility before the belief changes",
+)
 async def gesture_image(
-    request: Request, session: SessionDep, file: Annotated[UploadFile, File()]
-) -> ConeOut:
+    request: Request,
+    session: SessionDep,
+    file: Annotated[UploadFile, File()],
+    camera_pose: Annotated[str | None, Form()] = None,
+    intrinsics: Annotated[str | None, Form()] = None,
+    apply: Annotated[bool, Form()] = True,
+) -> GestureImageOut:
+    """camera_pose: JSON {"matrix": 4x4 map_T_camera} or {"position": [x, y, z], "yaw_deg",
+    "pitch_deg"} for a photo not taken by the robot (default: the robot's camera now); intrinsics:
+    JSON {fx, fy, cx, cy} (default: a 69-degree field of view); apply false reads and checks the
+    gesture without changing the belief, so the operator can confirm the pose first."""
     data = await read_upload(file, IMAGE)
-    camera = await session.latest_camera_pose()
+    if camera_pose:
+        camera, source = parse_camera_pose(camera_pose), "operator"
+    else:
+        camera, source = await session.latest_camera_pose(), "robot camera"
     loop = asyncio.get_running_loop()
-    cone = await loop.run_in_executor(
-        request.app.state.perception_pool, image_gesture, data, camera, session.config.gesture
+    reading = await loop.run_in_executor(
+        request.app.state.perception_pool,
+        image_gesture,
+        data,
+        camera,
+        session.config.gesture,
+        session.world,
+        source,
+        intrinsics,
     )
-    await session.point(cone, "image")
-    return ConeOut(**cone_json(cone))
+    if apply:
+        await session.point(reading.cone, f"image ({source})")
+    return GestureImageOut(**cone_json(reading.cone), applied=apply, reading=reading.to_json())
