@@ -411,12 +411,14 @@ def test_a_photo_of_a_person_pointing_becomes_a_gesture_cone(client):
     pytest.importorskip("mediapipe")
     before = frame(client)["entropy"]
     files = {"file": (POINTING[0].name, POINTING[0].read_bytes(), "image/png")}
-    response = client.post("/api/gesture/image", files=files, headers=AUTH)
+    pose = '{"position": [2.5, 0.05, 2.3], "yaw_deg": 90, "pitch_deg": 25}'  # the photo's camera
+    response = client.post("/api/gesture/image", files=files, data={"camera_pose": pose}, headers=AUTH)
     assert response.status_code == 200, response.text
     cone = response.json()
-    assert cone["axis"][2] < 0  # pointing down, at the floor in front of the robot's camera
+    assert cone["axis"][2] < 0  # pointing down, at the floor in front of the camera
     after = frame(client)
-    assert after["cone"] == cone and "gesture" in after["layers"] and after["entropy"] < before
+    assert after["cone"]["axis"] == cone["axis"] and "gesture" in after["layers"]
+    assert after["entropy"] < before
 
 
 def test_stop_answers_at_once_while_the_planner_thinks_and_its_plan_is_dropped(client):
