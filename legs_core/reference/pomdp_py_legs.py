@@ -26,7 +26,9 @@ are set from the real belief (`LegsDomain.set_root`).
 
 from __future__ import annotations
 
+import dataclasses
 import random
+import time
 from bisect import bisect_right
 from collections.abc import Sequence
 from itertools import pairwise, permutations
@@ -35,9 +37,9 @@ from typing import Any
 import numpy as np
 import pomdp_py
 
-from ..belief import Belief
+from ..belief import Belief, uniform_prior
 from ..config import PlannerConfig
-from ..domain import Action
+from ..domain import Action, pack_pose
 from ..observation import LookalikeMap, VisionObservation
 from ..planning import PLANNERS, PlanningModel
 from ..planning.pouct import TreeSearchPlanner
@@ -453,3 +455,16 @@ def register_planners() -> None:
     and the bench runner, in this process) as "pomdp_py" (our rollout) and "pomdp_py_uniform"."""
     PLANNERS["pomdp_py"] = PomdpPyPOUCT
     PLANNERS["pomdp_py_uniform"] = UniformPomdpPyPOUCT
+
+
+def sims_per_second(model: PlanningModel, sims: int, depth: int) -> float:
+    """pomdp_py's POUCT on the LEGS domain: simulations per second of one plan of `sims`
+    simulations at `depth` from a uniform belief at the robot's pose (`legs bench speed`)."""
+    cfg = dataclasses.replace(model.config.planner, num_sims=sims, max_depth=depth, time_budget_s=0.0)
+    agent = make_agent(model, cfg)
+    world = model.world
+    agent.domain.set_root(uniform_prior(~world.obstacles), pack_pose(world, world.robot), None)
+    pouct = make_pouct(agent, cfg, model.config.reward.gamma)
+    start = time.perf_counter()
+    pouct.plan(agent)
+    return sims / (time.perf_counter() - start)
