@@ -448,6 +448,10 @@ def _eval_gesture(args: argparse.Namespace) -> int:
                     "n_detected": evaluation.n_detected,
                     "detection_rate": _r(evaluation.detection_rate),
                     "rows": [_r_tree(dataclasses.asdict(row)) for row in evaluation.rows],
+                    "plane": "image (Table 1's metrics; Gesture Cone (3D) is the 3D cone projected)",
+                    "spatial_3d": None
+                    if evaluation.spatial is None
+                    else _r_tree(dataclasses.asdict(evaluation.spatial)),
                     "config": dataclasses.asdict(cfg),
                 },
                 indent=2,

@@ -6,8 +6,10 @@ Two layouts are read (`load_samples`):
 - the same fields as JSON: `DIR/annotations.json` = {"samples": [{"image": "images/a.jpg",
   "bbox": [x, y, w, h], "phrase": "...", "condition": "spatial", "landmarks": {...}}]}, where
   `condition` is the language condition of Table 2 (none, spatial, attribute, spatial+attribute)
-  and the optional `landmarks` ({"pixels": 33x[u, v], "visibility": 33 numbers}) stand in for
-  pose estimation (the synthetic fixture in tests/perception uses them).
+  and the optional `landmarks` ({"pixels": 33x[u, v], "visibility": 33 numbers, "world": 33x[x, y,
+  z] metres}) stand in for pose estimation (the synthetic fixture in tests/perception uses them);
+  the optional `intrinsics` ({fx, fy, cx, cy, width, height}) and `target_cam` ([x, y, z] metres,
+  camera frame) let the 3D cone be scored in 3D as well as in the image.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ class ReferenceSample:
     phrase: str
     condition: str
     skeleton: Skeleton | None = None  # landmarks shipped with the sample; None: detect them
+    intrinsics: dict[str, float] | None = None  # the camera's, when known
+    target_cam: np.ndarray | None = None  # (3,) the target in the camera frame, metres, when known
 
 
 def load_samples(root: str | Path) -> list[ReferenceSample]:
@@ -94,6 +98,8 @@ def _sample(root: Path, entry: dict[str, Any], where: str) -> ReferenceSample:
         str(entry.get("phrase", "")),
         str(entry.get("condition", "unknown")),
         _skeleton(landmarks, where) if landmarks else None,
+        entry.get("intrinsics"),
+        None if entry.get("target_cam") is None else np.asarray(entry["target_cam"], dtype=float).reshape(3),
     )
 
 
@@ -102,5 +108,7 @@ def _skeleton(landmarks: dict[str, Any], where: str) -> Skeleton:
     if pixels.shape != (33, 2):
         raise DatasetError(f"{where}: landmarks.pixels must be 33 [u, v] pairs")
     visibility = np.asarray(landmarks.get("visibility", np.ones(33)), dtype=float)
-    world = np.column_stack([pixels, np.zeros(33)])  # image-plane evaluation uses pixels only
+    world = np.asarray(landmarks.get("world", np.full((33, 3), np.nan)), dtype=float)  # NaN: not given
+    if world.shape != (33, 3):
+        raise DatasetError(f"{where}: landmarks.world must be 33 [x, y, z] triples in metres")
     return Skeleton(pixels, visibility, world, tuple(landmarks.get("image_size", (0, 0))))

@@ -1,7 +1,8 @@
 """Build tests/perception/data/gesture_synthetic: a tiny labelled YouRefIt-format gesture set.
 
 Ten frames of a synthetic person (perception_synthetic) pointing at one of four cups on the floor,
-landmarks shipped in the annotations with 1.5 px of noise, target boxes projected from the cups;
+landmarks shipped in the annotations with 1.5 px of noise (and their world landmarks, the camera's
+intrinsics and the cup in the camera frame, for the 3D cone), target boxes projected from the cups;
 two frames with no person (no landmarks: the evaluation runs MediaPipe on them and finds nobody).
 Frames are drawn at 640 x 360 as stick figures. Run: .venv/bin/python tests/perception/make_gesture_fixture.py
 """
@@ -21,6 +22,14 @@ OUT = Path(__file__).parent / "data" / "gesture_synthetic"
 SCALE = 0.5  # frames at half the synthetic camera's 1280 x 720
 CONDITIONS = ("none", "attribute", "spatial", "spatial+attribute")
 CUP_SIZE = np.array([0.10, 0.10, 0.12])  # metres: width, depth, height
+INTRINSICS_HALF = {
+    "fx": INTRINSICS.fx * SCALE,
+    "fy": INTRINSICS.fy * SCALE,
+    "cx": INTRINSICS.cx * SCALE,
+    "cy": INTRINSICS.cy * SCALE,
+    "width": 640,
+    "height": 360,
+}
 
 
 def cup_box(centre: np.ndarray) -> list[float]:
@@ -73,8 +82,11 @@ def main() -> None:
                 "landmarks": {
                     "pixels": np.round(pixels, 2).tolist(),
                     "visibility": [1.0] * 33,
+                    "world": np.round(skeleton.world, 4).tolist(),
                     "image_size": [640, 360],
                 },
+                "intrinsics": INTRINSICS_HALF,
+                "target_cam": np.round(CAMERA.to_camera(CUPS[target]), 4).tolist(),
             }
         )
     for i in range(2):

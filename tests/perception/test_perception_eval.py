@@ -33,15 +33,19 @@ def test_gesture_evaluation_on_the_fixture() -> None:
         12,
     )  # MediaPipe finds nobody in the empty frames
     rows = {row.representation: row for row in evaluation.rows}
-    assert list(rows) == ["eye", "nose", "shoulder", "elbow", "cone"]
+    assert list(rows) == ["eye", "nose", "shoulder", "elbow", "cone", "cone_3d"]
     for row in rows.values():
         assert 0.0 <= row.coverage.mean <= 1.0 and row.coverage.ci95 >= 0
         assert 0.0 <= row.angular_error_deg.mean < 45.0 and row.angular_error_deg.ci95 > 0
     # the synthetic people aim eye-to-wrist: that vector misses by landmark noise only
     assert rows["eye"].angular_error_deg.mean < 10.0
     assert rows["eye"].coverage.mean >= 0.8
+    # the 3D cone (world landmarks and intrinsics shipped) is scored in the image and in 3D
+    assert evaluation.spatial is not None and evaluation.spatial.n == 10
+    assert 0.0 < evaluation.spatial.angular_error_deg.mean < 45.0
+    assert 0.0 <= evaluation.spatial.inside_sigma.mean <= 1.0
     table = format_table(evaluation)
-    assert "Gesture Cone" in table and "10/12" in table
+    assert "Gesture Cone (3D)" in table and "10/12" in table and "in 3D, 10 targets" in table
 
 
 def test_coverage_and_angular_error_in_the_image_plane() -> None:
@@ -56,7 +60,15 @@ def test_eval_gesture_command_json(capsys) -> None:
     assert main_eval_gesture(["--dataset", str(FIXTURE), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["detection_rate"] == pytest.approx(10 / 12, abs=1e-3)
-    assert [r["representation"] for r in report["rows"]] == ["eye", "nose", "shoulder", "elbow", "cone"]
+    assert [r["representation"] for r in report["rows"]] == [
+        "eye",
+        "nose",
+        "shoulder",
+        "elbow",
+        "cone",
+        "cone_3d",
+    ]
+    assert report["spatial_3d"]["n"] == 10
     assert report["config"]["single_vector_opening_deg"] == 15.0
 
 
