@@ -24,9 +24,10 @@ the image plane, which flattens the pointing ray. So the body is placed from the
    that looks longer than its length lies in the image plane (the nearest point on the ray).
 3. With a depth image, every landmark with a valid reading is back-projected from it instead.
 
-`depth_uncertainty` gives the spread of the pointing axis within the plane that the camera cannot
-resolve (through the camera centre, the wrist and the axis), by redoing step 2 with the segment
-lengths and the landmark pixels perturbed (or the depth readings, given a depth image).
+`perturbed_arms` redoes step 2 with the segment lengths and the landmark pixels perturbed (or the
+depth readings, given a depth image); the spread of the pointing axis over those copies within
+the plane that the camera cannot resolve (through the camera centre, the wrist and the axis) is
+the cone's depth opening (`legs_core.perception.pose.depth_sigma`).
 """
 
 from __future__ import annotations
@@ -47,9 +48,9 @@ FOREARM_RATIO = 0.153  # elbow-wrist joint centres / stature (de Leva 1996)
 
 @dataclass(frozen=True)
 class LiftSettings:
-    """Noise model of `depth_uncertainty` and the depth-image lookup."""
+    """Noise model of `perturbed_arms` and the depth-image lookup."""
 
-    length_sd: float = 0.07  # relative SD of a segment length: its ratio to stature (about 5%) and the stature (about 5%)
+    length_sd: float = 0.07  # segment length, relative: its ratio to stature (5%) and the stature (5%)
     pixel_sd: float = 0.02  # landmark pixel noise, as a fraction of the shoulder-hip distance
     depth_sd: float = 0.02  # relative SD of a depth reading (stereo depth at a few metres)
     samples: int = 48
