@@ -10,8 +10,10 @@ exists once (docs/architecture.md, "The agent"):
 
 - `observe_human(gesture=..., language=...)`: per-modality log-likelihood maps of the person's
   pointing (Eq. 6) and words (Eq. 5), fused (Eq. 1) into the belief (Eq. 3);
-- `observe_look(pose, detections)`: one LOOK's detected cells, scored by the fan sensor (Eq. 4)
-  against the look-alike map, fused and applied; returns the `VisionObservation` for `update`;
+- `observe_look(pose, detections, kappa)`: one LOOK's detected cells, scored by the fan sensor
+  (Eq. 4) against the look-alike map, and the words' kappa for the objects detected (Eq. 5,
+  applied once per cell: words about attributes reach the belief only through objects seen),
+  fused and applied; returns the `VisionObservation` for `update`;
 - `plan(pose)`: the planner's next action; `stats` says what the search did;
 - `update(action, observation)`: tell the planner what happened (tree reuse, memory);
 - `find(pose)`: the cell a FIND names;
@@ -33,7 +35,7 @@ import numpy as np
 
 from .belief import Belief, entropy, make_belief, max_belief
 from .domain import Action
-from .observation import LookalikeMap, VisionObservation, fuse
+from .observation import LookalikeMap, VisionObservation, fuse, language_loglik
 from .planning import Planner, PlanningModel, PlanStats, make_planner
 
 MODALITIES = ("vision", "gesture", "language")
@@ -70,6 +72,7 @@ class SearchAgent:
         self.evidence: dict[str, np.ndarray] = {}
         self._planned = False  # the planner has a tree grown for the belief as it was
         self._deferred: np.ndarray | None = None  # a LOOK's loglik that POMCP's tree applies first
+        self._kappa: dict[int, float] = {}  # the words' kappa applied at each detected cell
 
     @property
     def stats(self) -> PlanStats:
@@ -89,10 +92,17 @@ class SearchAgent:
         if self._planned:
             self._new_planner()
 
-    def observe_look(self, pose: int, detections: Iterable[int]) -> VisionObservation:
+    def observe_look(
+        self, pose: int, detections: Iterable[int], kappa: Mapping[int, float] | None = None
+    ) -> VisionObservation:
         """One LOOK from packed `pose` that detected objects at `detections` (cell indices): Eq. 4
-        against the look-alike map (which learns from it), then Eq. 1 and Eq. 3."""
+        against the look-alike map (which learns from it), then Eq. 1 and Eq. 3. `kappa` is the
+        words' score of the objects detected, by cell: a cell's language likelihood (Eq. 5) then
+        replaces the unseen cell's `unseen_kappa` (applied with the vision, `language` evidence)."""
         observation = VisionObservation(pose, frozenset(int(c) for c in detections))
+        language = self._language_at_detection(kappa or {})
+        if language is not None:
+            self._apply({"language": language})
         loglik = self.model.sensor.loglik(observation, self.lookalikes)
         if getattr(self.planner, "owns_belief", False) and self._planned:
             self.evidence["vision"] = loglik + self.evidence.get("vision", 0.0)
@@ -145,6 +155,20 @@ class SearchAgent:
         cell, best = max_belief(p)
         p.flags.writeable = False
         return AgentState(p, MappingProxyType(dict(self.evidence)), entropy(p), cell, best, self.stats)
+
+    def _language_at_detection(self, kappa: Mapping[int, float]) -> np.ndarray | None:
+        """The change in log P_l (Eq. 5) from the detected objects' kappa, against what each cell
+        had: `unseen_kappa`, or its kappa from an earlier LOOK. None when nothing changes."""
+        changed = {c: k for c, k in kappa.items() if self._kappa.get(c) != k}
+        if not changed:
+            return None
+        lang = self.model.config.language
+        before = np.array([self._kappa.get(c, lang.unseen_kappa) for c in changed])
+        after = np.array(list(changed.values()))
+        self._kappa.update(changed)
+        delta = np.zeros(self.model.world.n_cells)
+        delta[list(changed)] = language_loglik(after, lang) - language_loglik(before, lang)
+        return delta.reshape(self.model.world.shape)
 
     def _apply(self, logliks: dict[str, np.ndarray]) -> None:
         for modality, loglik in logliks.items():

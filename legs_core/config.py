@@ -30,6 +30,7 @@ class VisionConfig:
     sigma_r: float = 1.5
     p_max: float = 0.95  # detection probability at the fan's sweet spot
     false_positive: float = 0.01  # detection on an empty visible cell
+    confusion: float = 0.05  # the detector fires on an object of another category with this x P_v
     expected_lookalikes: float = 1.0  # look-alikes of the target expected in a scene, before looking
 
 
@@ -54,6 +55,9 @@ class LanguageConfig:
     eps_minus: float = 0.1
     eps_plus: float = 0.9
     background_kappa: float = 0.2
+    # kappa applied at detection (SearchAgent.observe_look): a cell whose object nobody has seen
+    # yet has an unknown verdict, halfway between a match and a mismatch
+    unseen_kappa: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -111,23 +115,24 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class HumanConfig:
-    """The simulated instructor of the experiments (legs_core/sim/human.py).
+    """The simulated instructor of the experiments (legs_core/sim/human.py). The defaults are the
+    preregistered values of legs_core/experiments/preregistered.yaml, each with its source there
+    (Tables 1 and 2 of the paper, or ours where the paper is silent)."""
 
-    Pointing: the aim misses by a half-normal angle whose mean, sigma * sqrt(2/pi) = 14.4 deg, is
-    the gesture cone's measured error in the paper (Table 1); each landmark adds pose-estimation
-    jitter. Utterances: how often people name only the category, add the colour, or add where the
-    object stands; synonyms (cup/mug) and speech-recognition word errors at the given rates.
-    """
-
-    aim_error_deg: float = 18.05
-    vector_noise_deg: float = 6.0
-    wrist_height: float = 1.3
-    min_distance: int = 2  # cells between the person and the target
+    aim_sigma_deg: float = 11.3  # Rayleigh scale of the aim's error: the cone axis errs 14.4 deg on average
+    vector_noise_deg: float = 6.0  # pose-estimation jitter of each skeleton vector
+    wrist_height: float = 1.3  # metres, a standing adult pointing (the one home of this number)
+    min_distance: int = 2  # cells between the person and the object pointed at
     max_distance: int = 6
-    p_category_only: float = 0.3
-    p_with_attribute: float = 0.4  # the rest also say where it stands
-    synonym_rate: float = 0.3
-    asr_error_rate: float = 0.08
+    # the share of each utterance type: category only, with colour, with place, with both
+    utterance_mix: tuple[float, float, float, float] = (0.25, 0.25, 0.25, 0.25)
+    accuracy_none: float = 0.793  # Table 2, Set-of-Marks
+    accuracy_attribute: float = 0.944
+    accuracy_spatial: float = 0.957
+    accuracy_both: float = 0.818
+    kappa_match: float = 0.8  # the calibrated grounder's kappa for what the words fit (issue 18)
+    kappa_other: float = 0.2  # ... and for what they do not
+    near_cells: int = 2  # 'by the window': within this many cells of the landmark
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -62,6 +62,18 @@ class SceneObject:
         return min(PLACES, key=lambda p: abs(p[1] - self.height))[0]
 
 
+@dataclass(frozen=True)
+class Landmark:
+    """A named part of the static map, known to the robot: furniture that objects stand on
+    (`height` is its top, in metres) or a feature of the room that place words name (a window, a
+    door; height 0). Names may repeat (two tables). Objects are not landmarks: the robot knows
+    them only once it has seen them."""
+
+    name: str
+    cells: tuple[tuple[int, int], ...]
+    height: float = 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class World:
     name: str
@@ -72,6 +84,7 @@ class World:
     objects: tuple[SceneObject, ...]
     robot: Pose
     target: str | None = None  # the intended object, known to simulations only
+    landmarks: tuple[Landmark, ...] = ()
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -122,17 +135,33 @@ class World:
         return self.lookalikes(max(kappa, key=kappa.__getitem__))
 
     def height_map(self) -> np.ndarray:
-        """(H, W) height in metres of the point a pointing ray aims at: object top or floor."""
+        """(H, W) height in metres of the surface an object in the cell would stand on, from the
+        known map: the top of the furniture there, else the floor. Object heights are not used:
+        the robot does not know where the objects are."""
         heights = np.zeros(self.shape)
-        for obj in self.objects:
-            heights[obj.cell[1], obj.cell[0]] = obj.height
+        for landmark in self.landmarks:
+            for x, y in landmark.cells:
+                heights[y, x] = landmark.height
         return heights
 
+    def landmark_cells(self, name: str) -> list[tuple[int, int]]:
+        """The cells of every landmark called `name` ('the table' means any table)."""
+        return [c for m in self.landmarks if m.name == name for c in m.cells]
+
+    def landmark_at(self, x: int, y: int) -> Landmark | None:
+        """The furniture (height > 0) in cell (x, y), if any."""
+        return next((m for m in self.landmarks if m.height > 0 and (x, y) in m.cells), None)
+
+    def static_view(self) -> World:
+        """What the robot knows before it looks: the map, its landmarks and its own pose; no
+        objects and no target. Planners and beliefs are built on this view."""
+        return replace(self, objects=(), target=None)
+
     def with_robot(self, pose: Pose) -> World:
-        return World(**{**self.__dict__, "robot": pose})
+        return replace(self, robot=pose)
 
     def with_target(self, target: str | None) -> World:
-        return World(**{**self.__dict__, "target": target})
+        return replace(self, target=target)
 
     def to_dict(self) -> dict[str, Any]:
         ys, xs = np.nonzero(self.obstacles)
@@ -153,6 +182,11 @@ class World:
             ],
             "robot": {"x": self.robot.x, "y": self.robot.y, "heading": self.robot.heading},
         }
+        if self.landmarks:
+            data["landmarks"] = [
+                {"name": m.name, "cells": [list(c) for c in m.cells], "height": m.height}
+                for m in self.landmarks
+            ]
         if self.target is not None:
             data["target"] = self.target
         return data
@@ -178,7 +212,12 @@ class World:
             for o in spec.objects
         )
         robot = Pose(spec.robot.x, spec.robot.y, spec.robot.heading)
-        return cls(spec.name, width, height, spec.cell_size, obstacles, objects, robot, spec.target)
+        landmarks = tuple(
+            Landmark(m.name, tuple((c[0], c[1]) for c in m.cells), m.height) for m in spec.landmarks
+        )
+        return cls(
+            spec.name, width, height, spec.cell_size, obstacles, objects, robot, spec.target, landmarks
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> World:
@@ -241,6 +280,12 @@ class _ObjectSpec(_Strict):
     height: float = Field(0.0, ge=0.0)
 
 
+class _LandmarkSpec(_Strict):
+    name: str = Field(min_length=1, max_length=64)
+    cells: list[tuple[int, int]] = Field(min_length=1)
+    height: float = Field(0.0, ge=0.0, le=5.0)
+
+
 class _SceneSpec(_Strict):
     name: str = "scene"
     size: tuple[int, int]
@@ -249,6 +294,7 @@ class _SceneSpec(_Strict):
     objects: list[_ObjectSpec] = Field(default_factory=list)
     robot: _RobotSpec
     target: str | None = None
+    landmarks: list[_LandmarkSpec] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _check_geometry(self) -> _SceneSpec:
@@ -272,6 +318,10 @@ class _SceneSpec(_Strict):
             if obj.id in seen:
                 raise ValueError(f"objects.{i}.id: duplicate object id {obj.id!r}")
             seen.add(obj.id)
+        for i, landmark in enumerate(self.landmarks):
+            for cell in landmark.cells:
+                if not inside(cell):
+                    raise ValueError(f"landmarks.{i}.cells: {list(cell)} is outside the {width}x{height} map")
         robot = (self.robot.x, self.robot.y)
         if not inside(robot):
             raise ValueError(f"robot: pose {list(robot)} is outside the {width}x{height} map")

@@ -13,13 +13,12 @@ from legs_core.belief import uniform_prior
 from legs_core.config import LegsConfig
 from legs_core.domain import Action
 from legs_core.experiments import benches, report
-from legs_core.experiments.runner import TrialSpec, execute, trial_seed
-from legs_core.experiments.scenarios import ENVIRONMENTS, entropy_scene, generate
+from legs_core.experiments.runner import TrialSpec, execute, streams, trial_seed
 from legs_core.observation.gesture import angle_between
-from legs_core.perception.embeddings import similarity
 from legs_core.planning import PlanningModel
 from legs_core.sim import gym_env
 from legs_core.sim.human import CONDITIONS, instruct
+from legs_core.sim.scenarios import ENVIRONMENTS, entropy_scene, generate
 
 QUICK = LegsConfig().replace(planner={"num_sims": 300})
 
@@ -27,17 +26,15 @@ QUICK = LegsConfig().replace(planner={"num_sims": 300})
 def specs_for(environment: str, condition: str, trials: int, seed: int = 0) -> list[TrialSpec]:
     out = []
     for t in range(trials):
-        world = generate(
-            ENVIRONMENTS[environment], np.random.default_rng(trial_seed(seed, {"e": environment}, t))
-        )
+        draws = streams(trial_seed(seed, {"e": environment}, t))
+        world = generate(ENVIRONMENTS[environment], draws.scene)
         group = {"environment": environment, "condition": condition}
-        rng = np.random.default_rng(trial_seed(seed, group, t))
-        instruction = instruct(world, condition, rng, QUICK, similarity)
+        instruction = instruct(world, condition, draws.human, QUICK)
         out.append(
             TrialSpec(
                 group,
                 t,
-                trial_seed(seed, group, t),
+                trial_seed(seed, {"e": environment}, t),
                 world.to_dict(),
                 QUICK.to_dict(),
                 "pouct",
@@ -69,7 +66,7 @@ def test_scenes_follow_their_specs() -> None:
 def test_each_condition_points_and_speaks_as_defined() -> None:
     world = generate(ENVIRONMENTS["medium"], np.random.default_rng(5))
     for condition in CONDITIONS:
-        ins = instruct(world, condition, np.random.default_rng(1), QUICK, similarity)
+        ins = instruct(world, condition, np.random.default_rng(1), QUICK)
         points = condition in ("gesture", "multimodal", "wrong_gesture", "conflicted")
         speaks = condition in ("language", "multimodal", "wrong_language", "conflicted")
         assert (ins.cone is not None) == points and (ins.utterance is not None) == speaks
@@ -77,8 +74,9 @@ def test_each_condition_points_and_speaks_as_defined() -> None:
             assert ins.pointed_at == "target"
         if condition in ("language", "multimodal"):
             assert ins.described == "target"
-        if not speaks:  # told nothing, the robot cannot know what kind of object it is after
-            assert ins.detectable(world) == list(world.objects)
+        # the robot gets the words only as place maps over the known map and kappa at detection
+        expected = {m for m, on in (("gesture", points), ("language", ins.place is not None)) if on}
+        assert set(ins.likelihoods(world.static_view(), QUICK)) == expected
         if condition.startswith("wrong") or condition == "conflicted":
             assert "target" not in (ins.pointed_at, ins.described)
         if condition == "conflicted":
@@ -93,9 +91,9 @@ def test_a_wrong_gesture_lowers_the_target_belief() -> None:
     for seed in range(10):
         world = generate(ENVIRONMENTS["large"], np.random.default_rng(seed))
         prior = uniform_prior(~world.obstacles)
-        ins = instruct(world, "wrong_gesture", np.random.default_rng(seed), QUICK, similarity)
-        agent = SearchAgent(PlanningModel.build(world, QUICK), planner=None)
-        agent.observe_human(**ins.likelihoods(world, QUICK))
+        ins = instruct(world, "wrong_gesture", np.random.default_rng(seed), QUICK)
+        agent = SearchAgent(PlanningModel.build(world.static_view(), QUICK), planner=None)
+        agent.observe_human(**ins.likelihoods(agent.model.world, QUICK))
         belief = agent.belief
         target = world.object("target")
         point = np.array([target.cell[0] + 0.5, target.cell[1] + 0.5, target.height]) * world.cell_size

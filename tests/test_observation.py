@@ -18,7 +18,7 @@ from legs_core.observation import (
     kappa_map,
     language_loglik,
 )
-from legs_core.world import Pose
+from legs_core.world import Pose, World
 from tests.conftest import corridor
 
 VISION = VisionConfig(
@@ -129,7 +129,13 @@ def test_vision_samples_detect_objects_at_the_eq4_rate(rng) -> None:
 
 
 def test_gesture_loglik_follows_eq6() -> None:
-    world = corridor(width=5, objects=({"id": "cup", "cell": [3, 0], "category": "cup", "height": 0.5},))
+    world = World.from_dict(
+        {
+            "size": [5, 1],
+            "robot": {"x": 0, "y": 0},
+            "landmarks": [{"name": "table", "cells": [[3, 0]], "height": 0.5}],
+        }
+    )
     cfg = GestureConfig(sigma_min_deg=10.0)
     wrist = np.array([0.5, 0.5, 1.5])
     axis = np.array([1.0, 0.0, -0.5])

@@ -3,7 +3,7 @@ import pytest
 
 from legs_core.config import LegsConfig
 from legs_core.domain import MOVES, Action, pack_pose, transition, transition_table, unpack_pose
-from legs_core.sim.scenarios import random_scene
+from legs_core.sim.scenarios import EnvironmentSpec, generate
 from legs_core.world import Pose, SceneError, World, example_scenes, load_scene
 
 VALID = {
@@ -70,7 +70,7 @@ def test_scene_round_trips_through_a_file(tmp_path, suffix: str) -> None:
     again = World.load(path)
     assert again.to_dict() == world.to_dict()
     assert again.object("cup").description == "red cup"
-    assert again.height_map()[2, 3] == 0.5
+    assert again.object("cup").height == 0.5
     assert again.target_cell == 2 * 4 + 3
 
 
@@ -82,18 +82,21 @@ def test_shipped_scenes_load() -> None:
         assert world.target is not None and world.target_cell is not None
 
 
-def test_the_detector_fires_on_what_the_words_match_best_and_on_everything_without_words() -> None:
-    objects = [
-        {"id": "cup", "cell": [3, 2], "category": "cup", "attributes": {"color": "red"}},
-        {"id": "twin", "cell": [0, 2], "category": "cup", "attributes": {"color": "red"}},
-        {"id": "blue", "cell": [2, 0], "category": "cup", "attributes": {"color": "blue"}},
-        {"id": "book", "cell": [3, 0], "category": "book", "attributes": {"color": "red"}},
-    ]
-    world = World.from_dict({**VALID, "objects": objects})
-    assert world.detectable() == world.detectable({}) == list(world.objects)
-    best_cup = {"cup": 0.4, "twin": 0.3, "blue": 0.35, "book": 0.1}
-    assert [o.id for o in world.detectable(best_cup)] == ["cup", "twin"]  # not the blue cup
-    assert [o.id for o in world.detectable({"cup": 0.2, "book": 0.6})] == ["book"]
+def test_a_static_view_keeps_the_map_and_hides_the_objects() -> None:
+    world = World.from_dict(
+        {
+            **VALID,
+            "landmarks": [
+                {"name": "table", "cells": [[3, 2]], "height": 0.75},
+                {"name": "window", "cells": [[0, 0]]},
+            ],
+        }
+    )
+    view = world.static_view()
+    assert view.objects == () and view.target is None and view.landmarks == world.landmarks
+    assert (view.obstacles == world.obstacles).all() and view.robot == world.robot
+    assert view.height_map()[2, 3] == 0.75 and view.height_map()[0, 0] == 0.0
+    assert World.from_dict(world.to_dict()).landmarks == world.landmarks
 
 
 def test_primitives_move_in_the_robot_frame() -> None:
@@ -109,7 +112,7 @@ def test_primitives_move_in_the_robot_frame() -> None:
 
 def test_transitions_never_enter_obstacles_or_leave_the_map() -> None:
     for seed in range(5):
-        world = random_scene(9, 7, np.random.default_rng(seed), obstacle_density=0.3)
+        world = generate(EnvironmentSpec("dense", 9, 1, 1, 0.3, None, 50), np.random.default_rng(seed))
         table = transition_table(world)
         for index in range(table.shape[0]):
             here = unpack_pose(world, index)

@@ -7,6 +7,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -16,11 +17,14 @@ from ..agent import SearchAgent
 from ..config import LegsConfig
 from ..domain import pack_pose
 from ..planning import PlanningModel
-from ..sim.human import CONDITIONS, Similarity, instruct
+from ..sim.episode import detector_cells
+from ..sim.human import CONDITIONS, instruct
+from ..sim.scenarios import ENVIRONMENTS, SOLVER_ENVIRONMENT, EnvironmentSpec, entropy_scene, generate
 from ..world import World, load_scene
 from . import report
-from .runner import EXECUTORS, TrialSpec, execute, trial_seed
-from .scenarios import ENVIRONMENTS, SOLVER_ENVIRONMENT, EnvironmentSpec, entropy_scene, generate
+from .runner import EXECUTORS, TrialSpec, execute, streams, trial_seed
+
+PREREGISTERED = Path(__file__).with_name("preregistered.yaml")
 
 # the paper's numbers: (success, steps, seconds)
 PAPER_TABLE3 = {
@@ -64,22 +68,15 @@ class Run:
     scene: World | None
 
 
-def similarity() -> Similarity:
-    from ..perception.embeddings import similarity as kappa
-
-    return kappa
-
-
-def _environments(
-    run: Run, specs: dict[str, EnvironmentSpec]
-) -> dict[str, Callable[[np.random.Generator], World]]:
-    """Scene makers per environment name: the generators, or the user's one scene."""
+def _environments(run: Run, specs: dict[str, EnvironmentSpec]) -> dict[str, Callable[[int], World]]:
+    """Scene makers per environment name, given a trial's seed: the generators (drawing from the
+    trial's scene stream), or the user's one scene."""
     if run.scene is not None:
         scene = run.scene
-        return {scene.name: lambda rng: scene}
+        return {scene.name: lambda seed: scene}
 
-    def maker(spec: EnvironmentSpec) -> Callable[[np.random.Generator], World]:
-        return lambda rng: generate(spec, rng, run.config.vision)
+    def maker(spec: EnvironmentSpec) -> Callable[[int], World]:
+        return lambda seed: generate(spec, streams(seed).scene, run.config.vision)
 
     return {name: maker(spec) for name, spec in specs.items()}
 
@@ -99,7 +96,7 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
         for t in range(run.trials):
             group = {"environment": env_name, "belief": belief, "solver": solver}
             seed = trial_seed(run.seed, {"environment": env_name}, t)  # same scenes for every solver
-            world = make(np.random.default_rng(seed))
+            world = make(seed)
             specs.append(
                 TrialSpec(
                     group,
@@ -121,15 +118,25 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
     success = {k: report.estimate([r["success"] for r in v]).mean for k, v in groups.items()}
     best = max(success, key=success.__getitem__)
     histogram = [r for r in rows if r["belief"] == "histogram"]
-    others = [name for b, name in PAPER_TABLE3 if b == "histogram" and name != "pouct"]
-    checks = [
-        (
-            "PO-UCT is the best solver with the histogram: "
-            + "; ".join(_paired(histogram, name, ["pouct"], "solver", ["trial"]) for name in others),
-            success[("histogram", "pouct")] >= max(v for k, v in success.items() if k[0] == "histogram"),
+    particles = [r for r in rows if r["belief"] == "particles"]
+    by_solver = [{**r, "config": f"{r['belief']} {r['solver']}"} for r in rows]
+    claims = [
+        *(_claim(histogram, "solver", name, "pouct", ["trial"]) for name in ("heuristic", "greedy")),
+        _claim(particles, "solver", "pomcp", "pouct", ["trial"]),
+        *(
+            _claim(by_solver, "config", f"particles {name}", f"histogram {name}", ["trial"])
+            for name in ("heuristic", "greedy", "pouct")
         ),
-        ("PO-UCT (histogram) >= 0.96 success", success[("histogram", "pouct")] >= 0.96),
-        ("PO-UCT (particles) >= 0.90 success", success[("particles", "pouct")] >= 0.90),
+    ]
+    steps = {k: float(np.mean([r["steps"] for r in v])) for k, v in groups.items()}
+    aims = [
+        _aim("PO-UCT (histogram) >= 0.96", success[("histogram", "pouct")], 0.96),
+        _aim("PO-UCT (particles, <= 2,000 particles) >= 0.90", success[("particles", "pouct")], 0.90),
+        _aim("POMCP >= 0.80", success[("particles", "pomcp")], 0.80),
+        (
+            f"PO-UCT (histogram) in fewer steps than the paper's 125: {steps[('histogram', 'pouct')]:.1f}",
+            steps[("histogram", "pouct")] < 125.0,
+        ),
     ]
     text = _report_text(
         "Table 3: solvers without human input",
@@ -146,27 +153,125 @@ def solvers(run: Run) -> tuple[str, list[dict[str, Any]]]:
             "Paper time [s]",
         ],
         body,
+        claims,
+        run,
+        aims,
+    )
+    return text, rows
+
+
+REFERENCE_STEP_TIME_S = 0.02  # about what our PO-UCT takes for Table 3's 5,000 simulations
+
+
+def solvers_reference(
+    run: Run, step_time_s: float = REFERENCE_STEP_TIME_S
+) -> tuple[str, list[dict[str, Any]]]:
+    """Table 3's histogram PO-UCT row beside pomdp_py's POUCT on the LEGS domain and the same
+    scenes (legs_core.reference.pomdp_py_legs): at the same simulations per step with our rollout
+    and with pomdp_py's uniform one, and at equal time per step. Runs in this process."""
+    from ..reference import load_pomdp_py_legs
+
+    load_pomdp_py_legs().register_planners()
+    ((env_name, make),) = _environments(run, {SOLVER_ENVIRONMENT.name: SOLVER_ENVIRONMENT}).items()
+    sims, timed = f"{run.config.planner.num_sims} sims", f"{step_time_s:g} s"
+    budgets = {sims: run.config, timed: run.config.replace(planner={"time_budget_s": step_time_s})}
+    rows_spec = [
+        ("pouct", sims),
+        ("pomdp_py", sims),
+        ("pomdp_py_uniform", sims),
+        ("pouct", timed),
+        ("pomdp_py", timed),
+    ]
+    specs = []
+    for t in range(run.trials):
+        seed = trial_seed(run.seed, {"environment": env_name}, t)  # Table 3's scenes
+        world = make(seed).to_dict()
+        for solver, budget in rows_spec:
+            group = {"environment": env_name, "belief": "histogram", "solver": solver, "budget": budget}
+            config = budgets[budget].to_dict()
+            specs.append(
+                TrialSpec(
+                    group,
+                    t,
+                    seed,
+                    world,
+                    config,
+                    solver,
+                    "histogram",
+                    max_steps=_max_steps(run, env_name, 400),
+                )
+            )
+    rows = execute(specs, 1, "local")
+    groups = report.group_rows(rows, ["solver", "budget"])
+    body = [
+        [solver, budget, *_cells(groups[(solver, budget)]), _wilson(groups[(solver, budget)])]
+        for solver, budget in rows_spec
+    ]
+    at = {b: [r for r in rows if r["budget"] == b] for b in budgets}
+    mean = {k: report.estimate([r["success"] for r in g]).mean for k, g in groups.items()}
+    checks = [
+        (
+            f"Same {sims} per step, same rollout: each success within the other's 95% interval: "
+            + _paired(at[sims], "pomdp_py", ["pouct"], "solver", ["trial"]),
+            _within_each_other(groups[("pouct", sims)], groups[("pomdp_py", sims)]),
+        ),
+        (
+            f"Equal time ({timed} per step): our success >= pomdp_py's with our rollout: "
+            + _paired(at[timed], "pomdp_py", ["pouct"], "solver", ["trial"]),
+            mean[("pouct", timed)] >= mean[("pomdp_py", timed)],
+        ),
+        (
+            "The rollout policy is worth something (pomdp_py, our rollout over its uniform one): "
+            + _paired(at[sims], "pomdp_py_uniform", ["pomdp_py"], "solver", ["trial"]),
+            mean[("pomdp_py", sims)] > mean[("pomdp_py_uniform", sims)],
+        ),
+    ]
+    text = _report_text(
+        "Table 3's PO-UCT row against pomdp_py's POUCT on the LEGS domain",
+        f"Environment `{env_name}`, histogram belief, {run.trials} trials per row on Table 3's scenes "
+        f"(seed {run.seed}). pomdp_py 'uniform' is its RandomRollout; the others use our rollout.",
+        ["Solver", "Budget per step", "Success", "Steps", "Time [s]", "Success 95% (Wilson)"],
+        body,
         checks,
         run,
     )
     return text, rows
 
 
+def _wilson(rows: list[dict[str, Any]]) -> str:
+    low, high = _wilson_interval(rows)
+    return f"[{low:.3f}, {high:.3f}]"
+
+
+def _wilson_interval(rows: list[dict[str, Any]]) -> tuple[float, float]:
+    """The 95% Wilson score interval of the success rate (sound at 0 and 1, unlike mean +- 1.96 se)."""
+    from scipy.stats import binomtest
+
+    ci = binomtest(sum(bool(r["success"]) for r in rows), len(rows)).proportion_ci(0.95, "wilson")
+    return float(ci.low), float(ci.high)
+
+
+def _within_each_other(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
+    """Each group's success rate lies inside the other's 95% Wilson interval."""
+    mean_a, mean_b = (float(np.mean([r["success"] for r in g])) for g in (a, b))
+    (lo_a, hi_a), (lo_b, hi_b) = _wilson_interval(a), _wilson_interval(b)
+    return lo_b <= mean_a <= hi_b and lo_a <= mean_b <= hi_a
+
+
 def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
     """Table 4: PO-UCT over the environments and the seven instruction conditions."""
-    kappa = similarity()
     specs = []
     for env_name, make in _environments(run, ENVIRONMENTS).items():
         for t in range(run.trials):
             seed = trial_seed(run.seed, {"environment": env_name}, t)
-            world = make(np.random.default_rng(seed))
-            # one human per scene across the conditions (sim.human: common random numbers)
-            human_seed = trial_seed(run.seed, {"environment": env_name, "human": "h"}, t)
+            world = make(seed)
             for condition in CONDITIONS:
                 group = {"environment": env_name, "condition": condition}
-                instruction = instruct(world, condition, np.random.default_rng(human_seed), run.config, kappa)
+                # one human per scene across the conditions (sim.human: common random numbers)
+                instruction = instruct(world, condition, streams(seed).human, run.config)
                 extra = {
                     "utterance": instruction.utterance or "",
+                    "utterance_type": instruction.utterance_type or "",
                     "gesture_error_deg": _gesture_error(world, instruction),
                 }
                 specs.append(
@@ -190,27 +295,34 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
     success = {c: report.estimate([r["success"] for r in by_condition[(c,)]]).mean for c in CONDITIONS}
     errors = [r["gesture_error_deg"] for r in rows if r["gesture_error_deg"] is not None]
     orderings = [
-        ("conflicted", ("wrong_gesture", "wrong_language")),
-        ("wrong_gesture", ("none",)),
-        ("wrong_language", ("none",)),
-        ("none", ("gesture", "language")),
-        ("gesture", ("multimodal",)),
-        ("language", ("multimodal",)),
+        ("conflicted", "wrong_gesture"),
+        ("conflicted", "wrong_language"),
+        ("wrong_gesture", "none"),
+        ("wrong_language", "none"),
+        ("none", "gesture"),
+        ("none", "language"),
+        ("gesture", "multimodal"),
+        ("language", "multimodal"),
     ]
-    checks = [
+    claims = [
+        _claim(rows, "condition", lower, higher, ["environment", "trial"]) for lower, higher in orderings
+    ]
+    steps = {c: float(np.mean([r["steps"] for r in by_condition[(c,)]])) for c in CONDITIONS}
+    aims = [
+        _aim("multimodal >= 0.90 over the five environments", success["multimodal"], 0.90),
         (
-            f"{lower} < {' and '.join(higher)}: {_paired(rows, lower, higher)}",
-            all(success[lower] < success[h] for h in higher),
-        )
-        for lower, higher in orderings
+            f"multimodal in fewer steps than the paper's 76.8: {steps['multimodal']:.1f}",
+            steps["multimodal"] < 76.8,
+        ),
     ]
-    checks.append(("multimodal >= 0.95 over the environments", success["multimodal"] >= 0.95))
     per_env = _per_environment_table(rows)
     text = (
         _report_text(
             "Table 4: instruction conditions (PO-UCT, histogram belief)",
-            f"{run.trials} trials per condition and environment, seed {run.seed}; the pointing cone's "
-            f"measured angular error {np.mean(errors):.1f} deg mean (paper: 14.4)."
+            f"{run.trials} trials per condition and environment, seed {run.seed}. The simulated human "
+            "is the preregistered one (`legs_core/experiments/preregistered.yaml`), calibrated to "
+            f"Tables 1 and 2; its cone's axis missed the object pointed at by {np.mean(errors):.1f} deg "
+            "on average here (the calibration input: Table 1's 14.4)."
             if errors
             else "",
             [
@@ -223,8 +335,9 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
                 "Paper time [s]",
             ],
             body,
-            checks,
+            claims,
             run,
+            aims,
         )
         + "\n\n## Success by environment\n\n"
         + per_env
@@ -237,26 +350,26 @@ def modality(run: Run) -> tuple[str, list[dict[str, Any]]]:
 
 
 def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
-    """Entropy reduction over 10 LOOKs without moving, per modality (section 4.3's ablation)."""
-    kappa = similarity()
+    """Entropy reduction per modality: the human's input once, then 10 LOOKs without moving
+    (section 4.3's ablation)."""
     world = run.scene or entropy_scene()
     cfg = run.config
-    model = PlanningModel.build(world, cfg)
+    model = PlanningModel.build(world.static_view(), cfg)
     pose = pack_pose(world, world.robot)
     assert world.target is not None
-    # vision alone comes with no words, so its detector fires on every object (World.detectable)
-    objects = np.array([world.cell_index(*o.cell) for o in world.detectable()])
+    sought, confusers = detector_cells(world, world.object(world.target).category)
     rows = []
     for name, condition in ENTROPY_CONDITIONS.items():
         for t in range(run.trials):
-            rng = np.random.default_rng(trial_seed(run.seed, {"modality": name}, t))
+            draws = streams(trial_seed(run.seed, {"scene": world.name}, t))  # one human per trial
+            instruction = None if condition is None else instruct(world, condition, draws.human, cfg)
             agent = SearchAgent(model, "histogram", planner=None)
             curve = [agent.snapshot().entropy]
+            if instruction is not None:
+                agent.observe_human(**instruction.likelihoods(model.world, cfg))
             for _ in range(10):
-                if condition is None:
-                    agent.observe_look(pose, model.sensor.sample(pose, objects, rng).detections)
-                else:
-                    agent.observe_human(**instruct(world, condition, rng, cfg, kappa).likelihoods(world, cfg))
+                seen = model.sensor.sample(pose, sought, draws.sensor, confusers).detections
+                agent.observe_look(pose, seen, instruction.kappa_at(world, seen) if instruction else None)
                 curve.append(agent.snapshot().entropy)
             reduction = 100 * (curve[0] - curve[-1]) / curve[0]
             rows.append({"modality": name, "trial": t, "reduction_pct": reduction, "entropy_curve": curve})
@@ -265,18 +378,25 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
         [m, str(report.estimate([r["reduction_pct"] for r in groups[(m,)]])), f"{PAPER_ENTROPY[m]:g}"]
         for m in ENTROPY_CONDITIONS
     ]
-    means = {m: report.estimate([r["reduction_pct"] for r in groups[(m,)]]).mean for m in ENTROPY_CONDITIONS}
-    checks = [("gesture+language reduces entropy most", means["gesture+language"] == max(means.values()))]
+    claims = [
+        _claim(rows, "modality", lower, higher, ["trial"], "reduction_pct")
+        for lower, higher in (
+            ("vision", "language"),
+            ("language", "gesture"),
+            ("gesture", "gesture+language"),
+        )
+    ]
     text = (
         _report_text(
-            "Entropy ablation: entropy reduction [%] after 10 LOOKs, no moves",
+            "Entropy ablation: entropy reduction [%] after the input and 10 LOOKs, no moves",
             f"Scene `{world.name}` ({len(world.objects)} objects, {len(world.lookalikes(world.target))} of "
-            f"them of the target's kind), {run.trials} trials per modality, seed {run.seed}. Each LOOK "
-            "brings one fresh observation of the modality: a detection sweep of the fan (which, with no "
-            "words, fires on every object), a new utterance, or a new pointing gesture.",
+            f"them identical {world.object(world.target).category}s), {run.trials} trials per modality, "
+            f"seed {run.seed}. The human's input (the preregistered human) comes once, before the first "
+            "LOOK; the detector fires on the task's category. Words about colour reach the belief "
+            "through the objects the LOOKs detect, place words through the room's landmarks.",
             ["Modality", "Entropy reduction [%]", "Paper [%]"],
             body,
-            checks,
+            claims,
             run,
         )
         + "\n\n![entropy](entropy_curves.png)\n"
@@ -339,8 +459,35 @@ def _per_environment_table(rows: list[dict[str, Any]]) -> str:
     return report.markdown_table(["Condition", *envs], body)
 
 
+def _claim(
+    rows: list[dict[str, Any]],
+    key: str,
+    lower: str,
+    higher: str,
+    pair_by: Sequence[str],
+    value: str = "success",
+) -> tuple[str, bool]:
+    """A claim of the paper that `higher` beats `lower`: the paired difference of `value` and its
+    95% interval, ticked only when the interval lies above 0."""
+    d = report.paired_difference(rows, key, lower, higher, pair_by, value)
+    held = d.n > 1 and d.mean - d.half_width > 0
+    verdict = "holds" if held else "not shown at this count" if d.mean > 0 else "not met"
+    return f"{higher} > {lower}: {d.mean:+.3f} ± {d.half_width:.3f} (paired over {d.n}): {verdict}", held
+
+
+def _aim(text: str, value: float, target: float) -> tuple[str, bool]:
+    """One of our aims: a figure against a target."""
+    return f"{text}: {value:.3f}{'' if value >= target else ' (not met)'}", value >= target
+
+
 def _report_text(
-    title: str, intro: str, header: list[str], body: list[list[Any]], checks: list[tuple[str, bool]], run: Run
+    title: str,
+    intro: str,
+    header: list[str],
+    body: list[list[Any]],
+    claims: list[tuple[str, bool]],
+    run: Run,
+    aims: list[tuple[str, bool]] | None = None,
 ) -> str:
     lines = [
         f"# {title}",
@@ -354,8 +501,13 @@ def _report_text(
         "",
         "## The paper's claims, checked",
         "",
+        "Each claim with our paired difference and its 95% interval; ticked only when the interval "
+        "excludes 0.",
+        "",
     ]
-    lines += [f"- [{'x' if ok else ' '}] {claim}" for claim, ok in checks]
+    lines += [f"- [{'x' if ok else ' '}] {claim}" for claim, ok in claims]
+    if aims:
+        lines += ["", "## Our aims", ""] + [f"- [{'x' if ok else ' '}] {aim}" for aim, ok in aims]
     lines += ["", "## Config", "", "```json", run.config.to_json(), "```"]
     return "\n".join(lines)
 
@@ -429,8 +581,12 @@ def main(name: str, argv: list[str]) -> int:
     parser.add_argument("--scene", default=None, help="sweep this scene file or shipped scene instead")
     parser.add_argument("--config", default=None, help="a YAML file of config overrides")
     parser.add_argument("--out", default="results", help="folder for the results/<name>-<timestamp> folder")
+    if name == "solvers":
+        _reference_options(parser)
     args = parser.parse_args(argv)
-    config = LegsConfig.load(args.config) if args.config else LegsConfig()
+    if getattr(args, "reference", None):
+        _check_reference(parser, args)
+    config = bench_config(args.config)
     if args.quick:
         config = config.replace(planner={"num_sims": 300})
     trials = args.trials or (quick_trials if args.quick else default_trials)
@@ -439,8 +595,50 @@ def main(name: str, argv: list[str]) -> int:
         parser.error(f"scene {scene.name!r} names no target; a sweep needs one")
     out = report.results_dir(Path(args.out), name)
     run = Run(trials, args.seed, args.workers, args.executor, args.address, out, config, scene)
+    if getattr(args, "reference", None):
+        bench = partial(solvers_reference, step_time_s=args.ref_step_time)
     text, rows = bench(run)
     report.write_results(out, text, rows, config.to_dict())
     print(text.split("## The paper's claims")[0])
     print(f"results in {out}", file=sys.stderr)
     return 0
+
+
+def bench_config(overrides: str | None) -> LegsConfig:
+    """The preregistered config (human and detector, `preregistered.yaml`) with a user's YAML
+    overrides on top, group by group."""
+    import yaml
+
+    merged = yaml.safe_load(PREREGISTERED.read_text())
+    for group, values in (yaml.safe_load(Path(overrides).read_text()) or {} if overrides else {}).items():
+        merged[group] = {**merged.get(group, {}), **values}
+    return LegsConfig.from_dict(merged)
+
+
+def _reference_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--reference",
+        choices=["pomdp_py"],
+        default=None,
+        help="run Table 3's PO-UCT row beside pomdp_py's POUCT on the LEGS domain (the bench extra)",
+    )
+    parser.add_argument(
+        "--ref-step-time",
+        type=float,
+        default=REFERENCE_STEP_TIME_S,
+        help=f"seconds per step for the equal-time rows of --reference ({REFERENCE_STEP_TIME_S:g})",
+    )
+
+
+def _check_reference(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """--reference runs its trials in this process, where the pomdp_py planners are registered."""
+    from ..reference import ReferenceMissing, load_pomdp_py_legs
+
+    if args.workers != 1 or args.executor != "local":
+        parser.error("--reference runs in this process: leave out --workers and --executor")
+    if args.ref_step_time <= 0:
+        parser.error(f"--ref-step-time must be > 0 seconds, got {args.ref_step_time}")
+    try:
+        load_pomdp_py_legs()
+    except ReferenceMissing as exc:
+        parser.error(str(exc))

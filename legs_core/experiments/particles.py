@@ -24,9 +24,11 @@ from ..agent import SearchAgent
 from ..config import LegsConfig
 from ..domain import Action, pack_pose
 from ..planning import PlanningModel
+from ..sim.episode import detector_cells
+from ..sim.scenarios import SOLVER_ENVIRONMENT, generate
 from . import report
-from .runner import TrialSpec, execute, trial_seed
-from .scenarios import SOLVER_ENVIRONMENT, generate
+from .benches import bench_config
+from .runner import TrialSpec, execute, streams, trial_seed
 
 COUNTS = (100, 500, 2000, 10_000)
 PLANNERS = ("pouct", "pomcp")
@@ -34,11 +36,11 @@ PLANNERS = ("pouct", "pomcp")
 
 def looks_of_a_search(world_seed: int, config: LegsConfig, max_steps: int) -> tuple[Any, list[Any]]:
     """A Table 3 room and the (pose, detections) of every LOOK histogram PO-UCT takes in it."""
-    world = generate(SOLVER_ENVIRONMENT, np.random.default_rng(world_seed), config.vision)
-    model = PlanningModel.build(world, config)
-    rng = np.random.default_rng(world_seed + 1)
-    agent = SearchAgent(model, "histogram", "pouct", rng)
-    objects = np.array([world.cell_index(*o.cell) for o in world.lookalikes(world.target or "")])
+    draws = streams(world_seed)
+    world = generate(SOLVER_ENVIRONMENT, draws.scene, config.vision)
+    model = PlanningModel.build(world.static_view(), config)
+    agent = SearchAgent(model, "histogram", "pouct", draws.agent)
+    sought, confusers = detector_cells(world, world.object(world.target or "").category)
     pose, looks = pack_pose(world, world.robot), []
     for _ in range(max_steps):
         action = agent.plan(pose)
@@ -46,7 +48,8 @@ def looks_of_a_search(world_seed: int, config: LegsConfig, max_steps: int) -> tu
         if action.is_move:
             pose = int(model.next_pose[pose, action])
         elif action == Action.LOOK:
-            observation = agent.observe_look(pose, model.sensor.sample(pose, objects, rng).detections)
+            seen = model.sensor.sample(pose, sought, draws.sensor, confusers).detections
+            observation = agent.observe_look(pose, seen)
             looks.append(observation)
         else:
             break
@@ -92,7 +95,7 @@ def search_specs(config: LegsConfig, trials: int, seed: int, counts: tuple[int, 
         for planner in PLANNERS:
             for t in range(trials):
                 scene_seed = trial_seed(seed, {"environment": SOLVER_ENVIRONMENT.name}, t)
-                world = generate(SOLVER_ENVIRONMENT, np.random.default_rng(scene_seed), config.vision)
+                world = generate(SOLVER_ENVIRONMENT, streams(scene_seed).scene, config.vision)
                 group = {"kind": "search", "n_particles": str(n), "solver": planner}
                 specs.append(
                     TrialSpec(
@@ -204,7 +207,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--config", default=None, help="a YAML file of config overrides")
     parser.add_argument("--out", default="results")
     args = parser.parse_args(argv)
-    config = LegsConfig.load(args.config) if args.config else LegsConfig()
+    config = bench_config(args.config)
     if args.quick:
         config = config.replace(planner={"num_sims": 300})
     trials = args.trials or (3 if args.quick else 30)

@@ -43,6 +43,22 @@ class TrialSpec:
     extra: dict[str, Any] = field(default_factory=dict)  # carried into the row as it is
 
 
+@dataclass(frozen=True)
+class Streams:
+    """Independent random streams of one trial (numpy SeedSequence.spawn): the scene's layout,
+    the simulated human, the sensor's noise and the agent's own randomness (particles, planner),
+    so that no draw of one replays another's."""
+
+    scene: np.random.Generator
+    human: np.random.Generator
+    sensor: np.random.Generator
+    agent: np.random.Generator
+
+
+def streams(seed: int) -> Streams:
+    return Streams(*(np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)))
+
+
 def trial_seed(base: int, group: dict[str, str], trial: int) -> int:
     """A seed for one trial from the run's seed, the group's name and the trial's number."""
     key = zlib.crc32("/".join(f"{k}={v}" for k, v in sorted(group.items())).encode())
@@ -52,18 +68,12 @@ def trial_seed(base: int, group: dict[str, str], trial: int) -> int:
 def run_trial(spec: TrialSpec) -> dict[str, Any]:
     """One episode; a flat row of what it did (plus the belief traces when asked)."""
     world = World.from_dict(spec.world)
+    draws = streams(spec.seed)
     config = LegsConfig.from_dict(spec.config)
-    rng = np.random.default_rng(spec.seed)
-    model = PlanningModel.build(world, config)
-    human = spec.instruction.likelihoods(world, config) if spec.instruction else None
-    result = run_episode(
-        SearchAgent(model, spec.belief, spec.planner, rng),
-        world,
-        rng,
-        human,
-        spec.max_steps,
-        spec.instruction.detectable(world) if spec.instruction else None,
-    )
+    config = config.replace(planner={"seed": int(draws.agent.integers(2**31))})
+    model = PlanningModel.build(world.static_view(), config)
+    agent = SearchAgent(model, spec.belief, spec.planner, draws.agent)
+    result = run_episode(agent, world, draws.sensor, spec.instruction, spec.max_steps)
     row: dict[str, Any] = {
         **spec.group,
         "trial": spec.trial,
@@ -91,7 +101,7 @@ def warm_up() -> None:
         }
     )
     config = LegsConfig().replace(planner={"num_sims": 10})
-    model = PlanningModel.build(world, config)
+    model = PlanningModel.build(world.static_view(), config)
     for name in ("pouct", "pomcp", "heuristic"):
         rng = np.random.default_rng(0)
         run_episode(SearchAgent(model, "particles", name, rng), world, rng, max_steps=2)

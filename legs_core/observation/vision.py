@@ -91,11 +91,21 @@ class FanSensor:
         occ = lookalikes.occupancy[self.cells]
         return np.where(occ >= known, occ, 0.0) * self.p
 
-    def sample(self, pose: int, object_cells: np.ndarray, rng: np.random.Generator) -> VisionObservation:
-        """Draw a LOOK's detections: each visible object with P_v, each empty visible cell with fp."""
+    def sample(
+        self,
+        pose: int,
+        object_cells: np.ndarray,
+        rng: np.random.Generator,
+        confusers: np.ndarray | None = None,
+    ) -> VisionObservation:
+        """Draw a LOOK's detections: each visible object of the sought category with P_v, each
+        visible object of another category (`confusers`) with confusion x P_v, each empty visible
+        cell with fp. One uniform draw per visible cell whatever stands there, so the noise of a
+        LOOK does not depend on where the objects are."""
         cells, p = self.fan(pose)
-        occupied = np.isin(cells, object_cells)
-        chance = np.where(occupied, p, self.cfg.false_positive)
+        chance = np.where(np.isin(cells, object_cells), p, self.cfg.false_positive)
+        if confusers is not None and confusers.size:
+            chance = np.where(np.isin(cells, confusers), self.cfg.confusion * p, chance)
         hits = cells[rng.random(len(cells)) < chance]
         return VisionObservation(pose, frozenset(int(c) for c in hits))
 

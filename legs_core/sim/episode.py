@@ -1,19 +1,17 @@
 """One search episode in the simulated world: the robot plans, acts, looks and finally FINDs.
 
-Human input (gesture, language) arrives as log-likelihood maps before the first step, the way an
-instruction precedes the search; vision arrives after every LOOK from the fan sensor drawn against
-the true objects. The detector fires on the objects in `detected` and on no others: an instruction's
-`Instruction.detectable` (the look-alikes of what the words describe best, every object without
-words), or by default the target's look-alikes (same category and attributes, `World.lookalikes`),
-a robot told exactly what kind of object to find. Telling the detected objects apart is what the
-human's words and pointing are for, and words that describe the wrong object send the detector
-after the wrong kind. The episode ends at FIND or after `max_steps` actions (a failure).
+The task (docs/architecture.md, "The task"): the robot is told the category of the object to
+find, the target's. Its detector fires on objects of that category with the fan's P_v (Eq. 4),
+on objects of other categories at the confusion rate, and on empty cells with the false-positive
+rate; it cannot tell objects of one category apart. The agent is built on the world's static
+view (map and landmarks, no objects, no target). Human input arrives before the first step as
+the instruction's log-likelihood maps over the known map; the words' kappa for an object reaches
+the agent when a LOOK detects it. The episode ends at FIND or after `max_steps` actions (a failure).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +20,8 @@ from ..agent import SearchAgent
 from ..belief import entropy, max_belief
 from ..domain import Action, pack_pose, step_reward
 from ..observation import VisionObservation
-from ..world import SceneObject, World
+from ..world import World
+from .human import Instruction
 
 
 @dataclass
@@ -47,23 +46,22 @@ def run_episode(
     agent: SearchAgent,
     world: World,
     rng: np.random.Generator,
-    human: Mapping[str, np.ndarray] | None = None,
+    instruction: Instruction | None = None,
     max_steps: int = 200,
-    detected: Sequence[SceneObject] | None = None,
 ) -> EpisodeResult:
-    """Run one episode of `agent` in the true `world`, whose `target` must name the intended object.
+    """Run one episode of `agent` in the true `world`, whose `target` names the intended object.
 
-    `human` holds the instruction's per-modality log-likelihood maps (`gesture`, `language`)."""
+    `rng` is the sensor's own stream (the scene and the human draw from others)."""
     target = world.target_cell
     if target is None:
         raise ValueError(f"scene {world.name!r} has no target: a simulated episode needs one")
-    assert world.target is not None
-    if detected is None:
-        detected = world.lookalikes(world.target)
-    object_cells = np.array([world.cell_index(*o.cell) for o in detected])
+    if agent.model.world.objects:
+        raise ValueError("the agent must be built on world.static_view(): it may not know the objects")
+    sought, confusers = detector_cells(world, world.object(world.target or "").category)
     model, reward_cfg = agent.model, agent.model.config.reward
     pose = pack_pose(world, world.robot)
-    agent.observe_human(**(human or {}))
+    if instruction is not None:
+        agent.observe_human(**instruction.likelihoods(model.world, model.config))
     trace = [_record("START", agent, target)]
     reward, discount, named = 0.0, 1.0, -1
     start = time.perf_counter()
@@ -73,7 +71,9 @@ def run_episode(
         if action.is_move:
             pose = int(model.next_pose[pose, action])
         elif action == Action.LOOK:
-            observation = agent.observe_look(pose, model.sensor.sample(pose, object_cells, rng).detections)
+            seen = model.sensor.sample(pose, sought, rng, confusers).detections
+            kappa = instruction.kappa_at(world, seen) if instruction is not None else None
+            observation = agent.observe_look(pose, seen, kappa)
         else:
             named = agent.find(pose)
         reward += discount * step_reward(reward_cfg, action, named == target)
@@ -83,6 +83,14 @@ def run_episode(
             break
         agent.update(action, observation)
     return EpisodeResult(named == target, len(trace) - 1, time.perf_counter() - start, reward, named, trace)
+
+
+def detector_cells(world: World, category: str) -> tuple[np.ndarray, np.ndarray]:
+    """The cells of the objects a detector for `category` fires on with P_v, and of the others,
+    which it fires on at the confusion rate."""
+    cells = np.array([world.cell_index(*o.cell) for o in world.objects], dtype=np.int64)
+    same = np.array([o.category == category for o in world.objects], dtype=bool)
+    return cells[same], cells[~same]
 
 
 def _record(action: str, agent: SearchAgent, target: int) -> StepRecord:

@@ -23,7 +23,9 @@ from ..agent import SearchAgent
 from ..config import LegsConfig
 from ..domain import Action, pack_pose, step_reward, unpack_pose
 from ..planning import PlanningModel
+from .episode import detector_cells
 from .human import CONDITIONS, instruct
+from .scenarios import ENVIRONMENTS, generate
 
 ENV_ID = "LEGS/ObjectSearch-v0"
 
@@ -38,8 +40,6 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         config: LegsConfig | None = None,
         max_steps: int | None = None,
     ) -> None:
-        from ..experiments.scenarios import ENVIRONMENTS
-
         if environment not in ENVIRONMENTS:
             raise ValueError(f"unknown environment {environment!r}; expected one of {sorted(ENVIRONMENTS)}")
         if condition not in CONDITIONS:
@@ -59,18 +59,13 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         )
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
-        from ..experiments.scenarios import generate
-        from ..perception.embeddings import similarity
-
         super().reset(seed=seed)
         self.world = generate(self.spec_env, self.np_random, self.config.vision)
-        self.model = PlanningModel.build(self.world, self.config)
-        self.instruction = instruct(self.world, self.condition, self.np_random, self.config, similarity)
+        self.model = PlanningModel.build(self.world.static_view(), self.config)
+        self.instruction = instruct(self.world, self.condition, self.np_random, self.config)
         self.agent = SearchAgent(self.model, "histogram", planner=None)
-        self.agent.observe_human(**self.instruction.likelihoods(self.world, self.config))
-        self._objects = np.array(
-            [self.world.cell_index(*o.cell) for o in self.instruction.detectable(self.world)]
-        )
+        self.agent.observe_human(**self.instruction.likelihoods(self.model.world, self.config))
+        self._sought = detector_cells(self.world, self.world.object(self.world.target or "").category)
         self.pose = pack_pose(self.world, self.world.robot)
         self.steps = 0
         return self._observe(frozenset()), {
@@ -85,8 +80,10 @@ class ObjectSearchEnv(gym.Env):  # type: ignore[type-arg]
         if act.is_move:
             self.pose = int(self.model.next_pose[self.pose, act])
         elif act == Action.LOOK:
-            sampled = self.model.sensor.sample(self.pose, self._objects, self.np_random)
-            detections = self.agent.observe_look(self.pose, sampled.detections).detections
+            seen = self.model.sensor.sample(self.pose, self._sought[0], self.np_random, self._sought[1])
+            detections = self.agent.observe_look(
+                self.pose, seen.detections, self.instruction.kappa_at(self.world, seen.detections)
+            ).detections
         else:
             found = self.agent.find(self.pose) == self.world.target_cell
         self.steps += 1
