@@ -27,8 +27,13 @@ function decodeLayer(text) {
   return out;
 }
 
+// The CSRF value of the operator's login (from /api/login or /api/auth); sent with every mutation.
+let csrf = null;
+function setCsrf(value) { csrf = value || null; }
+
 async function api(method, path, body) {
   const opts = { method, headers: {}, credentials: "same-origin" };
+  if (method !== "GET" && csrf) opts.headers["X-CSRF-Token"] = csrf;
   if (body instanceof FormData) opts.body = body;
   else if (body !== undefined) { opts.body = JSON.stringify(body); opts.headers["Content-Type"] = "application/json"; }
   const res = await fetch(path, opts);
@@ -114,6 +119,9 @@ class MapView {
       ctx.fillStyle = COLOURS[(o.attributes.color || o.attributes.colour || "").toLowerCase()] || "#9aa";
       ctx.strokeStyle = "#fff"; ctx.lineWidth = 1.5;
       ctx.beginPath(); ctx.arc(px, py, c * 0.2, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+      // white with a dark outline: readable on the dark and on the pale yellow cells alike
+      ctx.lineJoin = "round"; ctx.lineWidth = 3; ctx.strokeStyle = "rgba(14, 12, 40, 0.9)";
+      ctx.strokeText(o.id, px, py + c * 0.45);
       ctx.fillStyle = "#fff";
       ctx.fillText(o.id, px, py + c * 0.45);
     }
@@ -210,7 +218,40 @@ function showStats(frame) {
   const pill = document.getElementById("status-pill");
   if (pill) { pill.textContent = frame.status; pill.className = "pill " + frame.status; }
   const marks = frame.marks ? ` + Set-of-Marks (${frame.marks.grounder}${frame.marks.error ? ", failed" : ""})` : "";
-  setText("instruction-shown", frame.instruction ? `“${frame.instruction}” · ${frame.grounder}${marks}` : "no instruction yet");
+  const said = frame.instructions && frame.instructions.length ? frame.instructions.map((t) => `“${t}”`).join(" + ")
+    : frame.instruction ? `“${frame.instruction}”` : null;
+  setText("instruction-shown", said ? `${said} · ${frame.grounder}${marks}` : "no instruction yet");
+}
+
+/** What FIND named, whether that was right (when the true target is shown), and what comes next. */
+function resultText(frame, scene) {
+  const found = frame.found;
+  if (frame.status !== "done" || !found) return null;
+  const what = found.object_id
+    ? `${found.object_id}${scene && scene.descriptions && scene.descriptions[found.object_id] ? ` (${scene.descriptions[found.object_id]})` : ""}`
+    : `cell ${found.cell}, where no object stands`;
+  const verdict = found.success === true ? "✔ right: that is the object meant."
+    : found.success === false ? "✘ wrong: the object meant is elsewhere."
+    : "Right or wrong is not shown while the true target is hidden.";
+  return { text: `FIND: the robot names ${what}. ${verdict}`, kind: found.success === true ? "ok" : found.success === false ? "bad" : "unknown" };
+}
+
+/** The result banner: shown after FIND with `next` (what the person can do now), hidden otherwise. */
+function showResult(frame, scene, next) {
+  const el = document.getElementById("result");
+  if (!el) return;
+  const result = resultText(frame, scene);
+  el.hidden = !result;
+  if (!result) return;
+  el.className = `result ${result.kind}`;
+  el.replaceChildren(Object.assign(document.createElement("strong"), { textContent: result.text }),
+    Object.assign(document.createElement("span"), { textContent: ` ${next}` }));
+}
+
+function showStreamState(up) {
+  const p = document.getElementById("stream-pill");
+  p.className = up ? "pill live" : "pill";
+  p.textContent = up ? "live" : "reconnecting";
 }
 
 /** Open /ws/stream and hand every frame to `onFrame`; reconnects after a drop. */
@@ -225,7 +266,10 @@ function connectStream(onFrame, onState) {
 /** Embed the viser 3D view (same host, its own port). */
 async function embed3d(container) {
   const { viser_port } = await api("GET", "/api/view");
-  if (!viser_port) { container.innerHTML = '<div class="note">3D view is off (legs serve --no-3d)</div>'; return; }
+  if (!viser_port) {
+    container.replaceChildren(Object.assign(document.createElement("div"), { className: "note", textContent: "3D view is off (legs serve --no-3d)" }));
+    return;
+  }
   const frame = document.createElement("iframe");
   frame.src = `${location.protocol}//${location.hostname}:${viser_port}/`;
   frame.title = "LEGS 3D belief view";

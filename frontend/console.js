@@ -5,6 +5,11 @@ const map = new MapView(document.getElementById("map"));
 const chart = new Chart(document.getElementById("chart"));
 let recording = null;
 let operator = false;
+let lastStatus = null;
+const REFUSED = "This console's token was refused: the server now has another one (it restarted and made a new "
+  + "token). Log in with the token it printed; start it with LEGS_TOKEN or --token-file to keep one across restarts.";
+const SEARCHING = new Set(["run", "step"]); // buttons that would search on, by id
+const MOVES = new Set(["turn_left", "forward", "turn_right", "look", "backward", "find"]); // by data-cmd
 
 function say(text, isError) {
   const el = document.getElementById("status-line");
@@ -19,23 +24,38 @@ async function call(method, path, body, done) {
     return data;
   } catch (err) {
     say(err.message, true);
-    if (err.message.startsWith("401")) showLogin(true);
+    if (err.message.startsWith("401") || err.message.includes("CSRF")) {
+      showLogin(true, err.message.includes("refused") ? REFUSED : null);
+    }
     return null;
   }
 }
 
-function showLogin(show) {
+/** Show the login card (and why, when a token was refused) and lock the controls, or the reverse. */
+function showLogin(show, why) {
   operator = !show;
   document.getElementById("login-card").hidden = !show;
+  const reason = document.getElementById("login-why");
+  reason.hidden = !why;
+  reason.textContent = why || "";
+  if (show) setCsrf(null);
+  updateControls();
+}
+
+/** Controls work for the operator only; after FIND, those that would search on are off until Reset. */
+function updateControls() {
+  const done = map.frame && map.frame.status === "done";
   document.querySelectorAll("aside button:not(#stop), aside input, aside select").forEach((el) => {
-    if (!el.closest("#login-card")) el.disabled = show;
+    if (el.closest("#login-card")) return;
+    el.disabled = !operator || (done && (SEARCHING.has(el.id) || MOVES.has(el.dataset.cmd)));
   });
 }
 
 async function login(token) {
-  const ok = await call("POST", "/api/login", { token }, "logged in as operator");
-  showLogin(!ok);
-  return ok;
+  const auth = await call("POST", "/api/login", { token }, "logged in as operator");
+  if (auth) setCsrf(auth.csrf);
+  showLogin(!auth);
+  return auth;
 }
 
 function onFrame(frame) {
@@ -43,7 +63,22 @@ function onFrame(frame) {
   map.setFrame(frame);
   chart.add(frame);
   showStats(frame);
+  const next = frame.status === "done" && document.getElementById("continuous").checked
+    ? "A new search starts in a moment (keep searching after FIND is on)."
+    : "Press ↺ Reset to search again.";
+  showResult(frame, map.scene, next);
+  if (frame.status !== lastStatus) onStatus(frame);
   if (frame.error) say(frame.error, true);
+}
+
+/** The status line follows the search: searching, paused, or what FIND named. */
+function onStatus(frame) {
+  lastStatus = frame.status;
+  updateControls();
+  const result = resultText(frame, map.scene);
+  if (result) say(result.text, result.kind === "bad");
+  else if (frame.status === "running") say("searching…");
+  else if (frame.status === "paused" && frame.step > 0) say(`paused at step ${frame.step}`);
 }
 
 function maxEntropy() {
@@ -75,8 +110,7 @@ async function refreshState() {
 function onFrameIfNew(frame) { if (!map.frame || map.frame.step !== frame.step || frame.recording !== recording) onFrame(frame); }
 
 function fillSelect(id, options, value) {
-  const el = document.getElementById(id);
-  el.innerHTML = options.map((o) => `<option${o === value ? " selected" : ""}>${o}</option>`).join("");
+  document.getElementById(id).replaceChildren(...options.map((o) => new Option(o, o, o === value, o === value)));
 }
 
 function setSlider(id, value) {
@@ -84,11 +118,19 @@ function setSlider(id, value) {
   document.getElementById("o_" + id).textContent = value;
 }
 
+function link(text, href) { return Object.assign(document.createElement("a"), { textContent: text, href }); }
+
+/** One line per recording; every value goes in as text (a scene's name is the uploader's). */
 async function loadRecordings() {
   const list = await api("GET", "/api/recordings").catch(() => []);
-  document.getElementById("recordings").innerHTML = list.slice(0, 20).map((r) =>
-    `<div>#${r.id} ${r.scene} · ${r.steps} steps · <a href="/replay/${r.id}">replay</a> · ` +
-    `<a href="/api/recordings/${r.id}?download=true">JSON</a></div>`).join("") || "no recordings yet";
+  const rows = list.slice(0, 20).map((r) => {
+    const row = document.createElement("div");
+    const status = r.status && r.status !== "done" ? ` · ${r.status}` : "";
+    row.append(`#${r.id} ${r.scene} · ${r.steps} steps${status} · `, link("replay", `/replay/${r.id}`), " · ",
+      link("JSON", `/api/recordings/${r.id}?download=true`));
+    return row;
+  });
+  document.getElementById("recordings").replaceChildren(...(rows.length ? rows : ["no recordings yet"]));
   const scenes = await api("GET", "/api/scenes").catch(() => []);
   fillSelect("scene-select", scenes, map.scene && map.scene.name);
 }
@@ -97,15 +139,11 @@ function wire() {
   document.getElementById("colorbar").style.background = gradientCss();
   document.getElementById("stop").onclick = () => call("POST", "/api/robot/stop", undefined, "STOPPED");
   document.getElementById("login-form").onsubmit = (ev) => { ev.preventDefault(); login(document.getElementById("token").value); };
-  document.getElementById("instruction-form").onsubmit = async (ev) => {
-    ev.preventDefault();
-    const text = document.getElementById("instruction").value.trim();
-    if (!text) return say("type an instruction first", true);
-    const g = await call("POST", "/api/instruction", { text }, `instruction grounded: “${text}”`);
-    if (g) showKappa(g);
-  };
+  document.getElementById("instruction-form").onsubmit = (ev) => { ev.preventDefault(); instruct("replace"); };
+  document.getElementById("add").onclick = () => instruct("add");
   for (const [id, action] of [["run", "start"], ["pause", "pause"], ["step", "step"], ["reset", "reset"]]) {
-    document.getElementById(id).onclick = () => call("POST", "/api/session/control", { action }, `${action} ✓`);
+    // the status line then follows the frames (onStatus); a reset says so itself
+    document.getElementById(id).onclick = () => call("POST", "/api/session/control", { action }, action === "reset" ? "new episode: ready to search" : undefined);
   }
   document.querySelectorAll("[data-cmd]").forEach((b) => {
     b.onclick = () => call("POST", `/api/robot/${b.dataset.cmd}`, undefined, `${b.dataset.cmd} ✓`);
@@ -135,6 +173,14 @@ function wire() {
   wireWebcam();
 }
 
+/** Send the typed instruction: "replace" the one in effect, or "add" it to it. */
+async function instruct(mode) {
+  const text = document.getElementById("instruction").value.trim();
+  if (!text) return say("type an instruction first: it has no words", true);
+  const g = await call("POST", "/api/instruction", { text, mode }, mode === "add" ? `instruction added: “${text}”` : `instruction: “${text}”`);
+  if (g) showKappa(g);
+}
+
 function slider(id, send) {
   const el = document.getElementById(id);
   el.oninput = () => { document.getElementById("o_" + id).textContent = el.value; };
@@ -150,12 +196,16 @@ function upload(path, file, done) {
   return call("POST", path, form, done);
 }
 
-/** kappa per scene object, then the best Set-of-Marks marks on the map (or why there are none). */
+const MATCHING = 0.5; // a mark matches when its kappa is at least this fraction of the best mark's
+
+/** kappa per scene object, then the Set-of-Marks marks that match (at most 5), or why there are none. */
 function showKappa(g) {
   const pills = Object.entries(g.kappa).map(([id, k]) => [`${id} ${k.toFixed(2)}`, g.grounder]);
   if (g.marks) {
     const where = `Set-of-Marks (${g.marks.grounder})`;
-    g.marks.marks.filter((m) => m.cell >= 0).sort((a, b) => b.kappa - a.kappa).slice(0, 5)
+    const onMap = g.marks.marks.filter((m) => m.cell >= 0).sort((a, b) => b.kappa - a.kappa);
+    const best = onMap.length ? onMap[0].kappa : 0;
+    onMap.filter((m) => best > 0 && m.kappa >= MATCHING * best).slice(0, 5)
       .forEach((m) => pills.push([`mark ${m.mark} · cell ${m.cell} ${m.kappa.toFixed(2)}`, `${where}, ${m.source}`]));
     if (g.marks.error) pills.push([`marks failed: ${g.marks.error}`, where]);
   }
@@ -240,15 +290,16 @@ async function boot() {
   wire();
   const params = new URLSearchParams(location.search);
   if (params.get("token")) {
+    history.replaceState(null, "", location.pathname); // the token leaves the address bar at once
     await login(params.get("token"));
-    history.replaceState(null, "", location.pathname);
   } else {
     const auth = await api("GET", "/api/auth");
-    showLogin(!auth.operator);
+    setCsrf(auth.csrf);
+    showLogin(!auth.operator, auth.token_refused ? REFUSED : null);
   }
   await refreshState();
   embed3d(document.getElementById("view3d"));
-  connectStream(onFrame, (up) => { const p = document.getElementById("stream-pill"); p.className = up ? "pill live" : "pill"; p.textContent = up ? "live" : "reconnecting"; });
+  connectStream(onFrame, showStreamState);
   setInterval(() => { if (operator) api("POST", "/api/robot/heartbeat").catch(() => {}); }, 1000);
 }
 

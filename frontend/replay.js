@@ -6,12 +6,18 @@ const chart = new Chart(document.getElementById("chart"));
 const slider = document.getElementById("slider");
 let frames = [];
 let timer = null;
+let interrupted = false; // the server stopped before the episode ended: its last frame is not a result
 
 function show(i) {
   const f = frames[i];
   if (!f) return;
   map.setFrame(f);
   showStats(f);
+  showResult(f, map.scene, "");
+  if (interrupted && i === frames.length - 1) {
+    const pill = document.getElementById("status-pill");
+    pill.textContent = "interrupted"; pill.className = "pill interrupted";
+  }
   slider.value = i;
   setText("pos", `${i + 1} / ${frames.length}`);
   chart.points = frames.slice(0, i + 1).map((p) => ({ step: p.step, h: p.entropy, m: p.max_belief, t: p.target_belief }));
@@ -26,13 +32,16 @@ async function boot() {
   try { rec = await api("GET", `/api/recordings/${id}`); }
   catch (err) { setText("status-line", err.message); return; }
   setText("title", `replay of recording #${id} · ${rec.scene.name} · ${rec.robot}`);
-  // The recorder keeps the true target; show it, as a replay is for analysis.
+  // The true target comes only to the operator or while it is revealed (server/routers/recordings.py).
   const target = rec.scene.target;
   frames = rec.events.filter((e) => e.kind === "frame").map((e) => e.payload);
   if (target) {
     const obj = rec.scene.objects.find((o) => o.id === target);
     const cell = obj.cell[1] * rec.scene.size[0] + obj.cell[0];
-    frames.forEach((f) => { f.target = target; f.target_belief = decodeLayer(f.belief)[cell] * f.belief_peak; });
+    frames.forEach((f) => {
+      f.target = target; f.target_belief = decodeLayer(f.belief)[cell] * f.belief_peak;
+      if (f.found && f.found.success === undefined) f.found.success = f.found.cell === cell;
+    });
   }
   map.setScene(rec.scene);
   chart.maxEntropy = Math.log(rec.scene.size[0] * rec.scene.size[1] - rec.scene.obstacles.length);
@@ -45,12 +54,11 @@ async function boot() {
   document.querySelectorAll("#layer-tabs button").forEach((b) => {
     b.onclick = () => { document.querySelectorAll("#layer-tabs button").forEach((o) => o.classList.toggle("on", o === b)); map.layer = b.dataset.layer; map.draw(); };
   });
-  document.getElementById("inputs").innerHTML = rec.events.filter((e) => e.kind === "input" || e.kind === "control")
-    .map((e) => `<div>step ${e.step} · ${e.kind}: ${escapeHtml(JSON.stringify(e.payload)).slice(0, 160)}</div>`).join("");
-  setText("status-line", `${frames.length} frames`);
+  document.getElementById("inputs").replaceChildren(...rec.events.filter((e) => e.kind === "input" || e.kind === "control")
+    .map((e) => Object.assign(document.createElement("div"), { textContent: `step ${e.step} · ${e.kind}: ${JSON.stringify(e.payload).slice(0, 160)}` })));
+  interrupted = rec.status === "interrupted";
+  setText("status-line", `${frames.length} frames${interrupted ? " · interrupted: the server stopped before this episode ended" : ""}`);
   show(frames.length - 1);
 }
-
-function escapeHtml(s) { return s.replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]); }
 
 boot();

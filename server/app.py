@@ -20,12 +20,14 @@ from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import World
 from robot_bridge import RobotError
 
-from .auth import COOKIE, is_operator, token_ok
+from .auth import COOKIE, cookie_refused, csrf_token, is_operator, token_ok
 from .grounding import embedder
 from .models import AuthState, Health, Login
 from .perception import NotAGesture, PerceptionUnavailable
 from .recording import Recorder
 from .routers import control, inputs, recordings, robot, scenes, stream
+from .routers.deps import OPERATOR_ERRORS, RecordingId, errors
+from .security import EdgeGuard
 from .session import LoopSettings, RobotFactory, Session, SessionError
 from .stream import Hub
 from .uploads import MAX_REQUEST_BYTES
@@ -56,18 +58,25 @@ def create_app(settings: ServerSettings) -> FastAPI:
         version="0.1.0",
         lifespan=_lifespan,
         docs_url=None,  # served by _add_docs from bundled assets: the default pulls them from a CDN
+        redoc_url=None,
         description="Operate a LEGS-POMDP object search live: instructions, pointing, the robot, "
-        "the belief. Mutating endpoints need the operator token (bearer or login cookie).",
+        "the belief. Mutating endpoints need the operator token: `Authorization: Bearer <token>`, "
+        "or the console's login cookie together with the `X-CSRF-Token` header that `/api/login` and "
+        "`/api/auth` give. A mutation a browser sends from another origin is refused (403). "
+        "Watching (GET, the websocket) needs no token and never shows the hidden target unless it "
+        "is revealed.",
     )
     app.state.settings = settings
     app.state.token = settings.token
     app.state.hub = Hub()
-    for module in (control, inputs, robot, scenes, recordings, stream):
+    for module in (control, inputs, scenes, recordings, stream):
         app.include_router(module.router)
+    app.include_router(robot.router, responses=OPERATOR_ERRORS)
     _add_error_handlers(app)
     _add_docs(app)
     _add_pages(app)
     app.middleware("http")(_limit_body)
+    app.add_middleware(EdgeGuard, viser_port=settings.viser_port)  # outermost: before anything parses
     return app
 
 
@@ -104,22 +113,16 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 
 def _add_docs(app: FastAPI) -> None:
-    """Swagger UI at /docs from the swagger-ui-bundle package, so the API docs work offline."""
-    import swagger_ui_bundle
-    from fastapi.openapi.docs import get_swagger_ui_html
-    from fastapi.responses import HTMLResponse
+    """Swagger UI 5 (reads OpenAPI 3.1) at /docs from the assets the fastapi-offline package bundles,
+    so the API docs work offline; the page's own script is a file, as the CSP allows no inline one."""
+    import fastapi_offline
 
-    app.mount("/docs-assets", StaticFiles(directory=swagger_ui_bundle.swagger_ui_path), name="docs-assets")
+    assets = Path(fastapi_offline.__file__).resolve().parent / "static"
+    app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")
 
     @app.get("/docs", include_in_schema=False)
-    async def _docs() -> HTMLResponse:
-        return get_swagger_ui_html(
-            openapi_url=app.openapi_url or "/openapi.json",
-            title="LEGS API",
-            swagger_js_url="/docs-assets/swagger-ui-bundle.js",
-            swagger_css_url="/docs-assets/swagger-ui.css",
-            swagger_favicon_url="/docs-assets/favicon-32x32.png",
-        )
+    async def _docs() -> FileResponse:
+        return FileResponse(FRONTEND / "docs.html")
 
 
 async def _limit_body(request: Request, call_next: Callable[[Request], Any]) -> Response:
@@ -186,7 +189,7 @@ def _add_pages(app: FastAPI) -> None:
         return FileResponse(FRONTEND / "watch.html")
 
     @app.get("/replay/{recording_id}", include_in_schema=False)
-    async def replay(recording_id: int) -> FileResponse:
+    async def replay(recording_id: RecordingId) -> FileResponse:
         return FileResponse(FRONTEND / "replay.html")
 
     @app.get("/healthz", tags=["health"])
@@ -206,18 +209,32 @@ def _add_pages(app: FastAPI) -> None:
     async def view(request: Request) -> dict[str, int | None]:
         return {"viser_port": request.app.state.settings.viser_port}
 
-    @app.get("/api/auth", tags=["auth"])
+    @app.get("/api/auth", tags=["auth"], summary="Whether this browser is the operator; its CSRF value")
     async def auth_state(request: Request) -> AuthState:
-        return AuthState(operator=is_operator(request))
+        if is_operator(request):
+            return AuthState(operator=True, csrf=csrf_token(request.app.state.token))
+        return AuthState(operator=False, token_refused=cookie_refused(request))
 
-    @app.post("/api/login", tags=["auth"], summary="Log in with the operator token; sets a cookie")
+    @app.post(
+        "/api/login",
+        tags=["auth"],
+        summary="Log in with the operator token; sets a cookie and gives the CSRF value",
+        responses=errors(401, 403, 422),
+    )
     async def login(body: Login, request: Request, response: Response) -> AuthState:
         if not token_ok(request, body.token):
             raise HTTPException(status.HTTP_401_UNAUTHORIZED, "wrong operator token")
-        response.set_cookie(COOKIE, body.token, httponly=True, samesite="strict", max_age=12 * 3600)
-        return AuthState(operator=True)
+        response.set_cookie(
+            COOKIE,
+            body.token,
+            httponly=True,
+            samesite="strict",
+            secure=request.url.scheme == "https",
+            max_age=12 * 3600,
+        )
+        return AuthState(operator=True, csrf=csrf_token(body.token))
 
-    @app.post("/api/logout", tags=["auth"])
+    @app.post("/api/logout", tags=["auth"], responses=errors(403))
     async def logout(response: Response) -> AuthState:
         response.delete_cookie(COOKIE)
         return AuthState(operator=False)

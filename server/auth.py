@@ -1,28 +1,42 @@
-"""Operator auth: a bearer token or the cookie the login form sets; watching needs neither.
+"""Operator auth: a bearer token, or the login cookie plus a CSRF header; watching needs neither.
 
-A wrong or missing token is answered 401 before the endpoint runs, so nothing changes.
+- `Authorization: Bearer <token>` (scripts, curl): enough for every endpoint. A browser never adds
+  it by itself, so a forged request cannot carry it.
+- The login cookie (the console): it identifies the operator, but a browser attaches it to
+  requests that other sites make, so a mutation with the cookie must also carry
+  `X-CSRF-Token: <csrf>`, where csrf = HMAC-SHA256(token, "legs-csrf"). The console gets it from
+  `POST /api/login` or `GET /api/auth`, whose answers no other origin can read; another site can
+  neither compute it nor add a custom header without a CORS preflight, which this server never grants.
+
+A wrong or missing token is answered 401, a cookie without its CSRF header 403, both before the
+endpoint runs, so nothing changes.
 """
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import secrets
 
 from fastapi import HTTPException, Request, status
 
 COOKIE = "legs_operator"
+CSRF_HEADER = "X-CSRF-Token"
 
 
 def new_token() -> str:
     return secrets.token_urlsafe(18)
 
 
-def presented_token(request: Request) -> str | None:
-    """The token in `Authorization: Bearer ...`, else in the login cookie."""
-    header = request.headers.get("authorization", "")
-    scheme, _, value = header.partition(" ")
-    if scheme.lower() == "bearer" and value:
-        return value.strip()
-    return request.cookies.get(COOKIE)
+def csrf_token(token: str) -> str:
+    """The CSRF value the console sends with cookie-authenticated mutations (derived, not stored)."""
+    return hmac.new(token.encode(), b"legs-csrf", hashlib.sha256).hexdigest()
+
+
+def bearer_token(request: Request) -> str | None:
+    """The token in `Authorization: Bearer ...`, if that header is there."""
+    scheme, _, value = request.headers.get("authorization", "").partition(" ")
+    return value.strip() if scheme.lower() == "bearer" and value.strip() else None
 
 
 def token_ok(request: Request, token: str | None) -> bool:
@@ -32,14 +46,35 @@ def token_ok(request: Request, token: str | None) -> bool:
 
 
 def is_operator(request: Request) -> bool:
-    return token_ok(request, presented_token(request))
+    """For reads: the bearer token or the login cookie (a read changes nothing to forge)."""
+    return token_ok(request, bearer_token(request) or request.cookies.get(COOKIE))
+
+
+def cookie_refused(request: Request) -> bool:
+    """A login cookie is there but holds another token (e.g. the server restarted with a new one)."""
+    cookie = request.cookies.get(COOKIE)
+    return cookie is not None and not token_ok(request, cookie)
+
+
+def _unauthorized(message: str) -> HTTPException:
+    return HTTPException(status.HTTP_401_UNAUTHORIZED, message, headers={"WWW-Authenticate": "Bearer"})
 
 
 def require_operator(request: Request) -> None:
     """FastAPI dependency of every mutating endpoint."""
-    if not is_operator(request):
+    bearer = bearer_token(request)
+    if bearer is not None:
+        if not token_ok(request, bearer):
+            raise _unauthorized("operator token wrong: the bearer token is not this server's")
+        return
+    if cookie_refused(request):
+        raise _unauthorized("operator token refused: the server has another token now; log in again")
+    if not token_ok(request, request.cookies.get(COOKIE)):
+        raise _unauthorized("operator token missing: send 'Authorization: Bearer <token>' or log in at /")
+    sent = request.headers.get(CSRF_HEADER, "")
+    if not secrets.compare_digest(sent.encode(), csrf_token(request.app.state.token).encode()):
         raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED,
-            "operator token missing or wrong: send 'Authorization: Bearer <token>' or log in at /",
-            headers={"WWW-Authenticate": "Bearer"},
+            status.HTTP_403_FORBIDDEN,
+            f"CSRF check failed: a request with the login cookie needs the {CSRF_HEADER} header "
+            "that the console sends",
         )

@@ -3,25 +3,58 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, field_validator
+
+# What may name a scene, an object, a category or an attribute: letters, digits and a little
+# punctuation, never markup (these strings are shown on every viewer's page).
+LABEL_PATTERN = r"^[\w][\w .'()-]*$"
+Label = Annotated[str, StringConstraints(min_length=1, max_length=64, pattern=LABEL_PATTERN)]
+MAX_ID = 2**63 - 1  # SQLite's INTEGER range
+Metres = Annotated[float, Field(ge=-1000.0, le=1000.0, allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ErrorOut(BaseModel):
+    """Every error answer: what was wrong, naming the field; validation errors list all of them."""
+
+    detail: str
+    errors: list[dict[str, Any]] | None = None
 
 
 class Login(_Strict):
-    token: str = Field(min_length=1, description="the operator token printed by `legs serve`")
+    token: str = Field(min_length=1, max_length=256, description="the operator token printed by `legs serve`")
 
 
 class AuthState(BaseModel):
     operator: bool
+    csrf: str | None = Field(
+        None, description="send as X-CSRF-Token with every mutation that relies on the login cookie"
+    )
+    token_refused: bool = Field(
+        False, description="a login cookie came with a token this server no longer accepts (log in again)"
+    )
 
 
 class Instruction(_Strict):
     text: str = Field(min_length=1, max_length=500, description="what the person said, e.g. 'the red cup'")
+    mode: Literal["replace", "add"] = Field(
+        "replace",
+        description="replace: this instruction replaces the previous one; add: both count (e.g. "
+        "'the red cup' then 'near the window')",
+    )
+
+    @field_validator("text")
+    @classmethod
+    def _words(cls, value: str) -> str:
+        text = " ".join(value.split())
+        if not text:
+            raise ValueError("must have words, not only spaces")
+        return text
 
 
 class MarkOut(BaseModel):
@@ -54,18 +87,11 @@ class SpeechOut(GroundingOut):
 class Ray(_Strict):
     """A pointing ray drawn on the map: where the person stands and where they point, in metres."""
 
-    origin: tuple[float, float] = Field(description="the person's position on the map (x, y), metres")
-    direction: tuple[float, float] = Field(
+    origin: tuple[Metres, Metres] = Field(description="the person's position on the map (x, y), metres")
+    direction: tuple[Metres, Metres] = Field(
         description="from origin to the pointed-at spot (dx, dy), metres; the ray aims at what stands there"
     )
     wrist_height: float = Field(1.3, gt=0.0, le=3.0, description="height of the pointing hand, metres")
-
-    @field_validator("origin", "direction")
-    @classmethod
-    def _finite(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if not all(math.isfinite(v) for v in value):
-            raise ValueError("must be finite numbers")
-        return value
 
     @field_validator("direction")
     @classmethod
@@ -95,7 +121,7 @@ class Budget(_Strict):
     num_sims: int | None = Field(None, ge=1, le=1_000_000)
     time_budget_s: float | None = Field(None, ge=0.0, le=30.0)
     max_depth: int | None = Field(None, ge=1, le=200)
-    exploration: float | None = Field(None, ge=0.0)
+    exploration: float | None = Field(None, ge=0.0, le=1e6, description="UCB1's c")
 
 
 class SettingsPatch(_Strict):
@@ -121,7 +147,28 @@ class SettingsPatch(_Strict):
 
 
 class BuiltinScene(_Strict):
-    name: str = Field(min_length=1, description="a shipped scene, see GET /api/scenes")
+    name: Label = Field(description="a shipped scene, see GET /api/scenes")
+
+
+class _ObjectLabels(BaseModel):
+    """The strings of a scene object that viewers see; World.from_dict checks the rest."""
+
+    id: Label
+    category: Label
+    attributes: dict[Label, Label] = Field(default_factory=dict)
+    height: float = Field(0.0, ge=0.0, le=5.0, allow_inf_nan=False)
+
+
+class SceneLabels(BaseModel):
+    """An uploaded scene's names, ids and size, checked before the engine sees the file: names show
+    on every viewer's page, so they are plain words; the map is at most 100 x 100 cells."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
+    name: Label = "scene"
+    size: tuple[Annotated[int, Field(ge=1, le=100)], Annotated[int, Field(ge=1, le=100)]]
+    cell_size: float = Field(1.0, gt=0.0, le=10.0)
+    objects: list[_ObjectLabels] = Field(default_factory=list, max_length=200)
+    target: Label | None = None
 
 
 class Ok(BaseModel):
@@ -136,6 +183,9 @@ class RecordingSummary(BaseModel):
     scene: str
     robot: str
     steps: int
+    status: str | None = Field(
+        None, description="running, done or interrupted (a server stopped mid-episode)"
+    )
 
 
 class Health(BaseModel):

@@ -1,12 +1,49 @@
-"""Upload limits: size (413) and type (415), each with a message that says what is accepted."""
+"""Upload limits: size (413), type (415) and, for images, pixels (413), each with a message that says
+what is accepted.
+
+An image's pixel count is read from its header before anything decodes it: a 27 KB PNG can declare
+15000 x 15000 pixels (675 MB to decode). Pillow's own decompression-bomb limit is set to the same
+count, so that no other path decodes more.
+"""
 
 from __future__ import annotations
 
+import io
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from fastapi import HTTPException, UploadFile, status
 
 MAX_REQUEST_BYTES = 16 * 1024 * 1024  # anything larger is refused before it is parsed
+MAX_IMAGE_PIXELS = 4096 * 4096  # a 16 MP photo; about 50 MB as RGB
+IMAGE_FORMATS = frozenset({"PNG", "JPEG", "WEBP"})
+
+
+def check_image_header(data: bytes) -> None:
+    """422 unless `data` starts like a PNG, JPEG or WebP image; 413 if its header declares more than
+    MAX_IMAGE_PIXELS pixels. Reads the header only (`Image.open` is lazy)."""
+    try:
+        from PIL import Image, UnidentifiedImageError
+    except ImportError:  # no Pillow: the perception endpoint answers 503 by itself
+        return
+    Image.MAX_IMAGE_PIXELS = MAX_IMAGE_PIXELS
+    try:
+        with Image.open(io.BytesIO(data), formats=sorted(IMAGE_FORMATS)) as image:
+            size = (
+                f"{image.width} x {image.height}" if image.width * image.height > MAX_IMAGE_PIXELS else None
+            )
+    except Image.DecompressionBombError:  # over twice the limit: Pillow refuses it from the header
+        size = "over twice that many"
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT, f"file: not a PNG, JPEG or WebP image ({exc})"
+        ) from None
+    if size is not None:
+        raise HTTPException(
+            status.HTTP_413_CONTENT_TOO_LARGE,
+            f"file: at most {MAX_IMAGE_PIXELS:,} pixels (e.g. 4096 x 4096) are accepted; this image "
+            f"declares {size}",
+        )
 
 
 @dataclass(frozen=True)
@@ -15,6 +52,7 @@ class UploadKind:
     max_bytes: int
     types: frozenset[str]
     suffixes: frozenset[str] = frozenset()
+    check: Callable[[bytes], None] | None = None  # raises HTTPException for content not accepted
 
 
 AUDIO = UploadKind(
@@ -34,7 +72,9 @@ AUDIO = UploadKind(
         }
     ),
 )
-IMAGE = UploadKind("image", 8 * 1024 * 1024, frozenset({"image/png", "image/jpeg", "image/webp"}))
+IMAGE = UploadKind(
+    "image", 8 * 1024 * 1024, frozenset({"image/png", "image/jpeg", "image/webp"}), check=check_image_header
+)
 SCENE = UploadKind(
     "scene",
     1024 * 1024,
@@ -61,4 +101,6 @@ async def read_upload(upload: UploadFile, kind: UploadKind) -> bytes:
         )
     if not data:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, f"file: the {kind.what} upload is empty")
+    if kind.check is not None:
+        kind.check(data)
     return data

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from ..models import Control, Ok, SettingsPatch
-from .deps import Operator, SessionDep, ok
+from .deps import OPERATOR_ERRORS, Operator, SessionDep, ok
 
 router = APIRouter(prefix="/api/session", tags=["session"])
 
@@ -17,7 +17,12 @@ async def session_state(session: SessionDep) -> dict[str, Any]:
     return session.state()
 
 
-@router.post("/control", dependencies=[Operator], summary="Start, pause, single-step or reset the loop")
+@router.post(
+    "/control",
+    dependencies=[Operator],
+    summary="Start, pause, single-step or reset the loop",
+    responses=OPERATOR_ERRORS,
+)
 async def control(body: Control, session: SessionDep) -> Ok:
     actions = {"start": session.start, "pause": session.pause, "step": session.step, "reset": session.reset}
     await actions[body.action]()
@@ -28,6 +33,7 @@ async def control(body: Control, session: SessionDep) -> Ok:
     "/settings",
     dependencies=[Operator],
     summary="Change solver, belief, modality weights, planning budget or view live",
+    responses=OPERATOR_ERRORS,
 )
 async def settings(body: SettingsPatch, session: SessionDep) -> dict[str, Any]:
     await session.configure(body.changes())

@@ -1,4 +1,7 @@
-"""WS /ws/stream: every published frame as compact JSON; open to watchers, no token needed."""
+"""WS /ws/stream: every published frame as compact JSON; open to watchers, no token needed.
+
+The stream only sends: what a client sends is read and dropped, whatever its type.
+"""
 
 from __future__ import annotations
 
@@ -36,7 +39,8 @@ async def _send(websocket: WebSocket, sub: Subscription) -> None:
 
 
 async def _drain(websocket: WebSocket) -> None:
-    """Read (and ignore) what the client sends, so that a disconnect is noticed."""
+    """Read and ignore whatever the client sends (text, binary, anything malformed), so that a
+    disconnect is noticed; the stream only ever sends."""
     with contextlib.suppress(WebSocketDisconnect, RuntimeError):
-        while True:
-            await websocket.receive_text()
+        while (await websocket.receive())["type"] != "websocket.disconnect":
+            pass

@@ -51,18 +51,20 @@ def test_uploads_refuse_without_the_token(client, path):
     assert client.post(path, files=files).status_code == 401
 
 
-def test_login_cookie_lets_the_console_operate(client):
-    assert client.get("/api/auth").json() == {"operator": False}
+def test_login_cookie_with_its_csrf_header_lets_the_console_operate(client):
+    assert client.get("/api/auth").json() == {"operator": False, "csrf": None, "token_refused": False}
     assert client.post("/api/login", json={"token": "nope"}).status_code == 401
     assert "legs_operator" not in client.cookies
     response = client.post("/api/login", json={"token": TOKEN})
-    assert response.status_code == 200 and response.json() == {"operator": True}
-    assert "samesite=strict" in response.headers["set-cookie"].lower()
-    assert client.get("/api/auth").json() == {"operator": True}
-    assert client.post("/api/robot/heartbeat").status_code == 200
-    client.post("/api/logout")
+    assert response.status_code == 200 and response.json()["operator"] is True
+    csrf = response.json()["csrf"]
+    cookie = response.headers["set-cookie"].lower()
+    assert "samesite=strict" in cookie and "httponly" in cookie
+    assert client.get("/api/auth").json() == {"operator": True, "csrf": csrf, "token_refused": False}
+    assert client.post("/api/robot/heartbeat", headers={"X-CSRF-Token": csrf}).status_code == 200
+    client.post("/api/logout", headers={"X-CSRF-Token": csrf})
     client.cookies.clear()
-    assert client.post("/api/robot/heartbeat").status_code == 401
+    assert client.post("/api/robot/heartbeat", headers={"X-CSRF-Token": csrf}).status_code == 401
 
 
 def test_healthz_and_pages(client):
@@ -99,7 +101,8 @@ def test_healthz_and_pages(client):
 
 def test_session_state_hides_the_target_until_revealed(client):
     state = client.get("/api/session").json()
-    assert "target" not in state["scene"] and "target" not in state["frame"]
+    assert "target" not in state["scene"]
+    assert state["frame"]["target"] is None and state["frame"]["target_belief"] is None
     assert state["robot"] == {"kind": "sim", "state": "ready", "battery": None, "last_error": None}
     client.patch("/api/session/settings", json={"reveal_target": True}, headers=AUTH)
     state = client.get("/api/session").json()
@@ -391,10 +394,11 @@ def test_recordings_list_export_and_download(client):
     client.post("/api/robot/look", headers=AUTH)
     listing = client.get("/api/recordings").json()
     assert listing[0]["steps"] == 1 and listing[0]["scene"] == "kitchen"
-    rec = client.get(f"/api/recordings/{listing[0]['id']}").json()
+    rec = client.get(f"/api/recordings/{listing[0]['id']}", headers=AUTH).json()
     kinds = [e["kind"] for e in rec["events"]]
     assert {"input", "action", "observation", "frame"} <= set(kinds)
     assert rec["scene"]["target"] == "cup_window" and rec["config"]["fusion"]["w_l"] == 1.0
+    assert "target" not in client.get(f"/api/recordings/{listing[0]['id']}").json()["scene"]  # visitors
     text_input = next(e for e in rec["events"] if e["kind"] == "input")
     assert text_input["payload"]["text"] == "the red cup"
     download = client.get(f"/api/recordings/{listing[0]['id']}?download=true")
