@@ -5,7 +5,9 @@ PO-UCT runs at depth 10 from a uniform belief on one core, after a warm-up that 
 The belief update is timed two ways: the histogram update alone given a fused map, and the whole
 step with all three modalities (vision from a LOOK, gesture cone, language kappa, Eq. 1 fusion,
 Eq. 3 update). With pomdp-py installed (the `bench` extra), its Cython POUCT runs in the same
-process on its own multi-object-search domain at the same size and depth, for the ratio.
+process on its own multi-object-search domain at the same size and depth, for the ratio, and on
+the LEGS domain itself (`legs_core.reference.pomdp_py_legs`: the same T, O, R, action set and
+rollout), against our PO-UCT at the same number of simulations from the same belief.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from ..observation import (
     language_loglik,
 )
 from ..planning import POUCT, PlanningModel
-from ..sim.scenarios import random_scene
+from ..sim.scenarios import generate, speed_environment
 
 SIZES = (10, 20, 50)
 DEPTH = 10
@@ -45,6 +47,10 @@ class SpeedRow:
     update_all_modalities_us: float  # likelihoods of all three modalities + fusion + update, median
     pomdp_py_sims_per_s: float | None
     ratio: float | None
+    # the LEGS domain on pomdp_py, and our PO-UCT at the same simulation count (best of a few)
+    pomdp_py_legs_sims_per_s: float | None = None
+    pouct_sims_per_s_at_legs_sims: float | None = None
+    pomdp_py_legs_ratio: float | None = None
 
 
 def pouct_rate(model: PlanningModel, sims: int) -> float:
@@ -135,25 +141,56 @@ def pomdp_py_rate(size: int, sims: int, seed: int = 0) -> float | None:
     return sims / (time.perf_counter() - start)
 
 
+def pomdp_py_legs_rates(model: PlanningModel, sims: int, repeats: int = 3) -> tuple[float, float] | None:
+    """(pomdp_py's POUCT, our PO-UCT) simulations per second on the LEGS domain, `sims` each from
+    the same uniform belief at depth 10, best of `repeats` (the machine is shared); None without
+    pomdp_py."""
+    from ..reference import ReferenceMissing, load_pomdp_py_legs
+
+    try:
+        reference = load_pomdp_py_legs()
+    except ReferenceMissing:
+        return None
+    theirs = max(reference.sims_per_second(model, sims, DEPTH) for _ in range(repeats))
+    ours = max(pouct_rate(model, sims) for _ in range(repeats))
+    return theirs, ours
+
+
 def run(
-    sizes: tuple[int, ...] = SIZES, sims: int = 100_000, ref_sims: int = 2000, compare: bool = True
+    sizes: tuple[int, ...] = SIZES,
+    sims: int = 100_000,
+    ref_sims: int = 2000,
+    compare: bool = True,
+    legs_sims: int = 5000,
 ) -> dict[str, Any]:
     config = LegsConfig()
     rows = []
     for size in sizes:
-        world = random_scene(size, size, np.random.default_rng(size))
+        world = generate(speed_environment(size), np.random.default_rng(size), config.vision)
         model = PlanningModel.build(world, config)
         rate = pouct_rate(model, sims)
         alone, full = update_times(model)
         ref = pomdp_py_rate(size, ref_sims) if compare else None
-        rows.append(SpeedRow(f"{size}x{size}", rate, alone, full, ref, rate / ref if ref else None))
+        row = SpeedRow(f"{size}x{size}", rate, alone, full, ref, rate / ref if ref else None)
+        legs = pomdp_py_legs_rates(model, legs_sims) if compare else None
+        if legs is not None:
+            row.pomdp_py_legs_sims_per_s, row.pouct_sims_per_s_at_legs_sims = legs
+            row.pomdp_py_legs_ratio = legs[1] / legs[0]
+        rows.append(row)
         print(
             f"  {size}x{size}: PO-UCT {rate:,.0f} sims/s, update {alone:.1f} us "
             f"(all modalities {full:.1f} us)"
-            + (f", pomdp_py {ref:,.0f} sims/s, x{rate / ref:,.0f}" if ref else ""),
+            + (f", pomdp_py {ref:,.0f} sims/s, x{rate / ref:,.0f}" if ref else "")
+            + (f"; LEGS domain: pomdp_py {legs[0]:,.0f} sims/s, x{legs[1] / legs[0]:,.1f}" if legs else ""),
             file=sys.stderr,
         )
-    return {"depth": DEPTH, "sims": sims, "rows": [asdict(r) for r in rows], "config": config.to_dict()}
+    return {
+        "depth": DEPTH,
+        "sims": sims,
+        "legs_sims": legs_sims,
+        "rows": [asdict(r) for r in rows],
+        "config": config.to_dict(),
+    }
 
 
 def main(argv: list[str]) -> int:
@@ -164,22 +201,27 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--sims", type=int, default=100_000, help="PO-UCT simulations per measurement")
     parser.add_argument("--ref-sims", type=int, default=2000, help="pomdp_py simulations per measurement")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument(
+        "--legs-sims", type=int, default=5000, help="simulations per measurement on the LEGS domain"
+    )
     parser.add_argument("--no-compare", action="store_true", help="skip pomdp_py even when installed")
     args = parser.parse_args(argv)
-    result = run(tuple(args.sizes), args.sims, args.ref_sims, not args.no_compare)
+    result = run(tuple(args.sizes), args.sims, args.ref_sims, not args.no_compare, args.legs_sims)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         print(
             f"{'grid':>6} {'PO-UCT sims/s':>14} {'update us':>10} {'3-modal us':>11} "
-            f"{'pomdp_py/s':>11} {'ratio':>7}"
+            f"{'pomdp_py/s':>11} {'ratio':>7} {'LEGS pomdp_py/s':>16} {'LEGS ratio':>11}"
         )
         for r in result["rows"]:
             ref = f"{r['pomdp_py_sims_per_s']:,.0f}" if r["pomdp_py_sims_per_s"] else "-"
             ratio = f"{r['ratio']:,.0f}x" if r["ratio"] else "-"
+            legs = f"{r['pomdp_py_legs_sims_per_s']:,.0f}" if r["pomdp_py_legs_sims_per_s"] else "-"
+            legs_ratio = f"{r['pomdp_py_legs_ratio']:,.1f}x" if r["pomdp_py_legs_ratio"] else "-"
             print(
                 f"{r['size']:>6} {r['pouct_sims_per_s']:>14,.0f} {r['update_us']:>10.1f} "
-                f"{r['update_all_modalities_us']:>11.1f} {ref:>11} {ratio:>7}"
+                f"{r['update_all_modalities_us']:>11.1f} {ref:>11} {ratio:>7} {legs:>16} {legs_ratio:>11}"
             )
         print("config:", json.dumps(result["config"]))
     return 0
