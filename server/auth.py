@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import os
 import secrets
+from pathlib import Path
 
 from fastapi import HTTPException, Request, status
 
@@ -26,6 +28,30 @@ CSRF_HEADER = "X-CSRF-Token"
 
 def new_token() -> str:
     return secrets.token_urlsafe(18)
+
+
+def token_from_file(path: Path) -> str:
+    """The token kept in `path` (a Docker secret, or a file of the operator's), so that a restart
+    keeps it and the open consoles stay logged in; a missing file is created with a new token,
+    readable by its owner only. ValueError for an empty file or one that cannot be written."""
+    try:
+        token = path.read_text().strip()
+    except FileNotFoundError:
+        token = new_token()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        except OSError as exc:
+            raise ValueError(f"--token-file {path}: cannot create it ({exc.strerror})") from None
+        with os.fdopen(fd, "w") as out:
+            out.write(token + "\n")
+        return token
+    except OSError as exc:
+        raise ValueError(f"--token-file {path}: cannot read it ({exc.strerror})") from None
+    if not token or any(c.isspace() for c in token):
+        found = "spaces" if token else "nothing"
+        raise ValueError(f"--token-file {path}: expected one token on one line, found {found}")
+    return token
 
 
 def csrf_token(token: str) -> str:

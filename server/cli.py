@@ -13,7 +13,7 @@ from legs_core.world import SceneError, World, load_scene
 from robot_bridge import Robot, RobotError
 
 from .app import ServerSettings, create_app
-from .auth import new_token
+from .auth import new_token, token_from_file
 from .session import LoopSettings, RobotFactory
 
 
@@ -48,7 +48,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--token",
         default=os.environ.get("LEGS_TOKEN"),
-        help="the operator token (or LEGS_TOKEN); a random one is made and printed if unset",
+        help="the operator token (or LEGS_TOKEN); else the --token-file's; else a random one, printed",
+    )
+    p.add_argument(
+        "--token-file",
+        type=Path,
+        default=Path(os.environ["LEGS_TOKEN_FILE"]) if os.environ.get("LEGS_TOKEN_FILE") else None,
+        help="keep the operator token in this file (or LEGS_TOKEN_FILE), made with a random one if it "
+        "does not exist, so that a restart keeps it and open consoles stay logged in",
     )
     p.add_argument(
         "--db",
@@ -64,6 +71,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--continuous", action="store_true", help="after FIND, start a new episode by itself")
     p.add_argument("--reveal-target", action="store_true", help="show the scene's true target to everyone")
     return p
+
+
+def operator_token(given: str | None, path: Path | None) -> str:
+    """--token / LEGS_TOKEN, else the token file's (created if missing), else a new random one."""
+    if given is not None:
+        if not given.strip() or any(c.isspace() for c in given):
+            raise ValueError("--token / LEGS_TOKEN: expected one token without spaces")
+        return given
+    return token_from_file(path) if path is not None else new_token()
 
 
 OPERATOR_HEARTBEAT_TIMEOUT = 3.0  # seconds without a console heartbeat before Spot pauses
@@ -103,6 +119,7 @@ def main_serve(argv: list[str]) -> int:
     try:
         world = load_scene(args.scene)
         config = LegsConfig.load(args.config) if args.config else LegsConfig()
+        token = operator_token(args.token, args.token_file)
     except (SceneError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -113,7 +130,6 @@ def main_serve(argv: list[str]) -> int:
     # switch interval then delays each handoff. 1 ms keeps the loop's pace (server/bench_load.py).
     sys.setswitchinterval(0.001)
 
-    token = args.token or new_token()
     view, viser_port = None, None
     if not args.no_3d:
         import viser
@@ -148,6 +164,8 @@ def main_serve(argv: list[str]) -> int:
     )
     print(f"visitors:      http://{shown}:{args.port}/watch", flush=True)
     print(f"operator token: {token}", flush=True)
+    if not (args.token or args.token_file):
+        print("                (a new one each start: set LEGS_TOKEN or --token-file to keep it)", flush=True)
     uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
     return 0
 

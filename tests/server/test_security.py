@@ -3,14 +3,18 @@ the hidden target, escaping (issue 16)."""
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import struct
 import zlib
 
 import pytest
+from fastapi.testclient import TestClient
 from markdown_it import MarkdownIt
-from server_support import AUTH, TOKEN, frame
+from server_support import AUTH, TOKEN, frame, make_settings
 
+from server.app import create_app
+from server.cli import operator_token
 from server.security import content_security_policy, cross_site_reason
 from server.text import markdown_text
 from server.uploads import MAX_IMAGE_PIXELS
@@ -299,3 +303,27 @@ def test_markdown_text_renders_as_the_same_text(text):
 def test_markdown_text_flattens_lines_and_caps_length():
     assert "\n" not in markdown_text("a\n# heading\n- item")
     assert len(markdown_text("x" * 1000, limit=50)) == 50
+
+
+def test_a_token_file_keeps_the_operator_token_across_restarts(tmp_path):
+    path = tmp_path / "state" / "legs-token"
+    first = operator_token(None, path)
+    assert path.stat().st_mode & 0o777 == 0o600
+    assert operator_token(None, path) == first  # the restart reads it back
+    assert operator_token("from-the-env", path) == "from-the-env"  # LEGS_TOKEN / --token win
+    settings = make_settings(tmp_path, step_interval_s=0.02)
+    with TestClient(create_app(dataclasses.replace(settings, token=first))) as before:
+        before.post("/api/login", json={"token": first})
+        cookie = before.cookies["legs_operator"]
+    restarted = dataclasses.replace(settings, token=operator_token(None, path))
+    with TestClient(create_app(restarted)) as after:
+        after.cookies.set("legs_operator", cookie)
+        assert after.get("/api/auth").json()["operator"] is True
+
+
+@pytest.mark.parametrize(("content", "problem"), [("", "found nothing"), ("two words\n", "found spaces")])
+def test_a_bad_token_file_is_an_error_naming_it(tmp_path, content, problem):
+    path = tmp_path / "token"
+    path.write_text(content)
+    with pytest.raises(ValueError, match=f"--token-file {path}: expected one token on one line, {problem}"):
+        operator_token(None, path)
