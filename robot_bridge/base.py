@@ -40,6 +40,14 @@ class EstopTripped(RobotError):
     """An emergency stop cut (or holds off) the motors."""
 
 
+class CertificateError(RobotError):
+    """The robot's TLS certificate is not signed by the CA we trust (or is not valid for it)."""
+
+
+class CredentialsError(RobotError):
+    """The robot refused the username and password."""
+
+
 class BridgeState(enum.StrEnum):
     """Where the bridge stands. Motion is only commanded in READY."""
 
@@ -58,14 +66,47 @@ class MapPose:
     yaw: float  # radians, 0 = +x, counter-clockwise
 
 
+class Outcome(enum.StrEnum):
+    """What the robot did with a primitive (see PrimitiveResult)."""
+
+    DONE = "done"  # carried out: a move reached its goal; LOOK and FIND have nothing to move
+    BLOCKED = "blocked"  # the map (nothing sent) or the robot itself (stopped on the way) blocked it
+    REFUSED = "refused"  # not attempted: paused, not connected, closed, motors off; nothing moved
+    INTERRUPTED = "interrupted"  # started and ended short of its goal (STOP, fault, timeout)
+
+
 @dataclass(frozen=True)
 class PrimitiveResult:
-    """How one motion primitive ended. `ok` is False when it failed or was stopped."""
+    """How one primitive ended. `ok` is False when it failed, was refused or was stopped.
 
-    action: Action
+    A map-blocked move is `ok` (the POMDP's modelled no-op) with outcome BLOCKED and `moved`
+    False. `moved` says whether the body's pose changed at all; `needs_recentre` that the robot
+    ended away from a cell centre or grid heading (after an interruption), `recentred` that this
+    primitive first drove back to the nearest one. `action` is None for `Robot.recenter()`.
+    """
+
+    action: Action | None
     ok: bool
     reason: str = ""
     pose: MapPose | None = None
+    outcome: Outcome = Outcome.DONE
+    moved: bool = False
+    needs_recentre: bool = False
+    recentred: bool = False
+
+
+@dataclass(frozen=True)
+class CloseReport:
+    """What `close()` could not do, each with what follows from it; empty when all went well."""
+
+    problems: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def __str__(self) -> str:
+        return "; ".join(self.problems) if self.problems else "closed cleanly"
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +139,12 @@ class LookResult:
 
 @dataclass(frozen=True)
 class RobotHealth:
-    """What the dashboard shows about the robot. `battery` is a percentage where the robot tells."""
+    """What the dashboard shows about the robot. `battery` is a percentage where the robot tells.
+
+    `has_lease`, `estopped`, `powered` and `battery` come from the robot's last answer, taken at
+    `checked_at` (local `time.time()`, None before any); while the robot does not answer,
+    `connected`, `has_lease` and `powered` are False (not known, so not claimed).
+    """
 
     state: BridgeState
     connected: bool
@@ -108,6 +154,7 @@ class RobotHealth:
     battery: float | None = None
     last_error: str | None = None
     pause_reason: str | None = None
+    checked_at: float | None = None
 
 
 StateListener = Callable[[BridgeState, str | None], None]
@@ -118,10 +165,14 @@ class Robot(Protocol):
     """What the session loop needs from a robot, simulated or real."""
 
     def connect(self) -> None:
-        """Bring the robot up (for a real robot: authenticate, lease, power on, stand)."""
+        """Bring the robot up without powering it on (a real robot: authenticate, lease, estop).
 
-    def close(self) -> None:
-        """Stop, sit, power off and release everything; idempotent."""
+        A robot whose motors are off is PAUSED afterwards: `resume()` (the operator's Run)
+        powers it on and stands it.
+        """
+
+    def close(self) -> CloseReport:
+        """Stop, sit, power off and release everything, within a bounded time; idempotent."""
 
     @property
     def state(self) -> BridgeState: ...
@@ -135,10 +186,17 @@ class Robot(Protocol):
     def execute(self, primitive: Action) -> PrimitiveResult:
         """Run one primitive and return when it is done or failed (`submit(...).result()`)."""
 
+    def recenter(self) -> PrimitiveResult:
+        """Drive to the nearest cell centre and grid heading (after an interrupted move)."""
+
     def look(self) -> LookResult:
         """Camera frames (and the robot's own detections, if any) from where the robot stands."""
 
-    def stand(self) -> None: ...
+    def power_on(self) -> None:
+        """Power the motors on (the operator asked); does not leave PAUSED."""
+
+    def stand(self) -> None:
+        """Power on if needed and stand (the operator asked); does not leave PAUSED."""
 
     def sit(self) -> None: ...
 
@@ -149,7 +207,8 @@ class Robot(Protocol):
         """Stop and enter PAUSED (e.g. the operator's websocket went away)."""
 
     def resume(self) -> None:
-        """Leave PAUSED once the fault is gone; only the operator should call this."""
+        """Leave PAUSED once the fault is gone (powering on and standing); only the operator
+        should call this."""
 
     def heartbeat(self) -> None:
         """The operator is still there; without one for too long the robot pauses."""

@@ -23,8 +23,12 @@ def wrap_angle(angle: float) -> float:
 
 def map_pose_of(world: World, pose: Pose) -> MapPose:
     """The metric pose at the centre of a grid pose's cell, facing its heading."""
-    return MapPose(pose, (pose.x + 0.5) * world.cell_size, (pose.y + 0.5) * world.cell_size,
-                   wrap_angle(pose.heading * math.pi / 2))
+    return MapPose(
+        pose,
+        (pose.x + 0.5) * world.cell_size,
+        (pose.y + 0.5) * world.cell_size,
+        wrap_angle(pose.heading * math.pi / 2),
+    )
 
 
 def snap_to_grid(world: World, x: float, y: float, yaw: float) -> MapPose:
@@ -45,8 +49,11 @@ class SE2:
 
     def __mul__(self, other: SE2) -> SE2:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return SE2(self.x + c * other.x - s * other.y, self.y + s * other.x + c * other.y,
-                   wrap_angle(self.yaw + other.yaw))
+        return SE2(
+            self.x + c * other.x - s * other.y,
+            self.y + s * other.x + c * other.y,
+            wrap_angle(self.yaw + other.yaw),
+        )
 
     def inverse(self) -> SE2:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
@@ -63,8 +70,9 @@ class SE2:
 
 def optical_camera_pose(x: float, y: float, z: float, yaw: float, pitch_down: float) -> np.ndarray:
     """map_T_camera (4x4, OpenCV optical axes) of a camera at (x, y, z) looking along yaw, tilted down."""
-    forward = np.array([math.cos(yaw) * math.cos(pitch_down), math.sin(yaw) * math.cos(pitch_down),
-                        -math.sin(pitch_down)])
+    forward = np.array(
+        [math.cos(yaw) * math.cos(pitch_down), math.sin(yaw) * math.cos(pitch_down), -math.sin(pitch_down)]
+    )
     right = np.array([math.sin(yaw), -math.cos(yaw), 0.0])
     down = np.cross(forward, right)
     out = np.eye(4)

@@ -8,6 +8,8 @@
   A fault stops motion and enters PAUSED; listeners (the server) hear of every state change.
 - Only `resume()` leaves PAUSED, and only once the fault is gone: the bridge never resumes motion
   by itself, even after it has reconnected.
+- A primitive that is not attempted (paused, closed, not connected) is REFUSED; one that a
+  fault ends is INTERRUPTED (`PrimitiveFault` carries what the runner knows of it).
 """
 
 from __future__ import annotations
@@ -19,11 +21,11 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from legs_core.domain import Action
 
-from .base import BridgeState, PrimitiveResult, RobotError, RobotHealth, StateListener
+from .base import BridgeState, Outcome, PrimitiveResult, RobotError, RobotHealth, StateListener
 
 _LOG = logging.getLogger(__name__)
 
@@ -45,9 +47,24 @@ class HardwareStatus:
     estopped: bool
     powered: bool
     battery: float | None = None
+    checked_at: float | None = None
 
 
-PrimitiveRunner = Callable[[Action, threading.Event], PrimitiveResult]
+class PrimitiveFault(RobotError):
+    """A fault ended a primitive; `result` is what the runner knows of how far it got."""
+
+    def __init__(self, message: str, result: PrimitiveResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def refused(action: Action | None, reason: str) -> PrimitiveResult:
+    """A primitive that was not attempted: nothing moved."""
+    return PrimitiveResult(action, False, reason, outcome=Outcome.REFUSED)
+
+
+# A queued item is a primitive, or None for a re-centring (Robot.recenter()).
+PrimitiveRunner = Callable[[Action | None, threading.Event], PrimitiveResult]
 
 
 class CommandQueue:
@@ -56,17 +73,17 @@ class CommandQueue:
     def __init__(self, run: PrimitiveRunner, name: str = "robot-commands") -> None:
         self._run = run
         self._cond = threading.Condition()
-        self._pending: deque[tuple[Action, Future[PrimitiveResult]]] = deque()
+        self._pending: deque[tuple[Action | None, Future[PrimitiveResult]]] = deque()
         self._running_cancel: threading.Event | None = None
         self._closed = False
         self._thread = threading.Thread(target=self._work, name=name, daemon=True)
         self._thread.start()
 
-    def submit(self, action: Action) -> Future[PrimitiveResult]:
+    def submit(self, action: Action | None) -> Future[PrimitiveResult]:
         future: Future[PrimitiveResult] = Future()
         with self._cond:
             if self._closed:
-                future.set_result(PrimitiveResult(action, False, "robot closed"))
+                future.set_result(refused(action, "robot closed"))
                 return future
             self._pending.append((action, future))
             self._cond.notify()
@@ -79,14 +96,16 @@ class CommandQueue:
             if self._running_cancel is not None:
                 self._running_cancel.set()
         for action, future in pending:
-            future.set_result(PrimitiveResult(action, False, reason))
+            future.set_result(refused(action, reason))
 
-    def close(self) -> None:
+    def close(self, join_timeout: float) -> None:
+        """Refuse everything from now on; wait up to `join_timeout` s for the running primitive
+        (it aborts at its next check; the worker is a daemon and ends by itself after that)."""
         self.cancel_all("robot closed")
         with self._cond:
             self._closed = True
             self._cond.notify()
-        self._thread.join(timeout=5)
+        self._thread.join(timeout=join_timeout)
 
     def _work(self) -> None:
         while True:
@@ -126,8 +145,10 @@ class SupervisedRobot(ABC):
 
     # --- hooks -----------------------------------------------------------------------------
     @abstractmethod
-    def _run_primitive(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
-        """Carry out one primitive; abort soon after `cancel` is set. Raise RobotError on faults."""
+    def _run_primitive(self, action: Action | None, cancel: threading.Event) -> PrimitiveResult:
+        """Carry out one primitive (None: re-centre); abort soon after `cancel` is set.
+
+        Raise RobotError on faults (PrimitiveFault when it knows how far the primitive got)."""
 
     @abstractmethod
     def _send_stop(self) -> None:
@@ -150,14 +171,14 @@ class SupervisedRobot(ABC):
         return self._state
 
     def submit(self, primitive: Action) -> Future[PrimitiveResult]:
-        if self._queue is None:
-            future: Future[PrimitiveResult] = Future()
-            future.set_result(PrimitiveResult(primitive, False, "not connected"))
-            return future
-        return self._queue.submit(Action(primitive))
+        return self._submit(Action(primitive))
 
     def execute(self, primitive: Action) -> PrimitiveResult:
         return self.submit(primitive).result()
+
+    def recenter(self) -> PrimitiveResult:
+        """Drive to the nearest cell centre and grid heading, as a step of its own (queued)."""
+        return self._submit(None).result()
 
     def stop(self) -> None:
         """Operator STOP: abort everything, stop the robot and pause until resume()."""
@@ -210,8 +231,17 @@ class SupervisedRobot(ABC):
 
     def health(self) -> RobotHealth:
         hw = self._hardware_status()
-        return RobotHealth(self._state, hw.connected, hw.has_lease, hw.estopped, hw.powered, hw.battery,
-                           self._last_error, self._pause_reason)
+        return RobotHealth(
+            self._state,
+            hw.connected,
+            hw.has_lease,
+            hw.estopped,
+            hw.powered,
+            hw.battery,
+            self._last_error,
+            self._pause_reason,
+            hw.checked_at,
+        )
 
     def add_listener(self, listener: StateListener) -> None:
         self._listeners.append(listener)
@@ -222,46 +252,76 @@ class SupervisedRobot(ABC):
         if self._state is not BridgeState.DISCONNECTED:
             raise RobotError(f"already connected ({self._state.value}); close() first")
 
-    def _start_supervision(self) -> None:
-        """Enter READY and start the queue and the watchdog."""
+    def _start_supervision(self, pause_reason: str | None = None) -> None:
+        """Start the queue and the watchdog; enter READY, or PAUSED for `pause_reason`."""
         self._closing.clear()
         self._last_heartbeat = time.monotonic()
         self._queue = CommandQueue(self._run_guarded)
         self._watchdog = threading.Thread(target=self._watch, name="robot-watchdog", daemon=True)
         with self._lock:
-            self._state, self._pause_reason = BridgeState.READY, None
+            self._state = BridgeState.READY if pause_reason is None else BridgeState.PAUSED
+            self._pause_reason = pause_reason
         self._watchdog.start()
         self._notify()
 
-    def _stop_supervision(self) -> None:
-        """Cancel all motion, stop the watchdog and the queue, enter DISCONNECTED."""
-        self._closing.set()
-        if self._queue is not None:
-            self._queue.close()
-            self._queue = None
-        if self._watchdog is not None and self._watchdog is not threading.current_thread():
-            self._watchdog.join(timeout=5)
-        self._watchdog = None
+    def _stop_supervision(self, join_timeout: float = 5.0) -> None:
+        """Enter DISCONNECTED, refuse and abort all motion, stop the watchdog and the queue.
+
+        The state changes first, so that a watchdog round or a primitive that is still finishing
+        no longer pauses (and so sends no stop that would cut across close()'s own commands).
+        Waits at most about `join_timeout` s for the two threads (daemons: they end by themselves).
+        """
         with self._lock:
             changed = self._state is not BridgeState.DISCONNECTED
             self._state = BridgeState.DISCONNECTED
+        self._closing.set()
+        deadline = time.monotonic() + join_timeout
+        if self._queue is not None:
+            self._queue.close(join_timeout)
+            self._queue = None
+        if self._watchdog is not None and self._watchdog is not threading.current_thread():
+            self._watchdog.join(timeout=max(0.0, deadline - time.monotonic()))
+        self._watchdog = None
         if changed:
             self._notify()
 
+    def _explain_pause(self, reason: str) -> None:
+        """While PAUSED, replace the pause reason with news the operator must see (e.g. the robot
+        restarted); outside PAUSED, pause with it."""
+        with self._lock:
+            paused = self._state is BridgeState.PAUSED
+            if paused:
+                self._pause_reason = reason
+        self._last_error = reason
+        if paused:
+            self._notify()
+        else:
+            self.pause(reason)
+
     # --- internals -------------------------------------------------------------------------
-    def _run_guarded(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
+    def _submit(self, primitive: Action | None) -> Future[PrimitiveResult]:
+        if self._queue is None:
+            future: Future[PrimitiveResult] = Future()
+            future.set_result(refused(primitive, "not connected"))
+            return future
+        return self._queue.submit(primitive)
+
+    def _run_guarded(self, action: Action | None, cancel: threading.Event) -> PrimitiveResult:
         if self._state is not BridgeState.READY:
-            return PrimitiveResult(action, False, f"paused: {self._pause_reason or self._state.value}")
+            return refused(action, f"{self._state.value}: {self._pause_reason or 'not connected'}")
         try:
             return self._run_primitive(action, cancel)
-        except RobotError as exc:
-            reason = str(exc)
+        except PrimitiveFault as exc:
+            reason, result = str(exc), exc.result
+        except RobotError as exc:  # before anything was sent: nothing moved
+            reason, result = str(exc), PrimitiveResult(action, False, outcome=Outcome.INTERRUPTED)
         except Exception as exc:  # a bug here must still stop the robot and keep the queue alive
-            _LOG.exception("primitive %s crashed", action.name)
+            _LOG.exception("primitive %s crashed", action.name if action else "re-centre")
             reason = f"internal error: {exc}"
+            result = PrimitiveResult(action, False, outcome=Outcome.INTERRUPTED, moved=True)
         self._last_error = reason
         self.pause(reason)
-        return PrimitiveResult(action, False, reason)
+        return replace(result, ok=False, reason=reason)
 
     def _try_stop(self) -> None:
         try:

@@ -11,21 +11,29 @@ import math
 import threading
 import time
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from legs_core.domain import Action, transition
 from legs_core.world import World
 
-from .base import CameraFrame, Detection, LookResult, MapPose, PrimitiveResult
+from .base import CameraFrame, CloseReport, Detection, LookResult, MapPose, Outcome, PrimitiveResult
 from .geometry import map_pose_of, optical_camera_pose
-from .safety import HardwareStatus, SafetySettings, SupervisedRobot
+from .safety import HardwareStatus, SafetySettings, SupervisedRobot, refused
 
 COLOURS: dict[str, tuple[int, int, int]] = {
-    "red": (210, 35, 35), "green": (40, 170, 60), "blue": (40, 80, 210), "yellow": (235, 210, 40),
-    "orange": (240, 140, 30), "purple": (140, 60, 170), "pink": (240, 130, 180),
-    "brown": (120, 80, 40), "white": (245, 245, 245), "black": (25, 25, 25), "grey": (128, 128, 128),
+    "red": (210, 35, 35),
+    "green": (40, 170, 60),
+    "blue": (40, 80, 210),
+    "yellow": (235, 210, 40),
+    "orange": (240, 140, 30),
+    "purple": (140, 60, 170),
+    "pink": (240, 130, 180),
+    "brown": (120, 80, 40),
+    "white": (245, 245, 245),
+    "black": (25, 25, 25),
+    "grey": (128, 128, 128),
     "gray": (128, 128, 128),
 }
 _SKY = np.array([170, 190, 215], dtype=float)
@@ -56,8 +64,9 @@ def object_colour(obj_attributes: dict[str, str], object_id: str) -> tuple[int, 
     return (64 + code % 160, 64 + (code >> 8) % 160, 64 + (code >> 16) % 160)
 
 
-def render_scene(world: World, camera: PinholeCamera, map_T_camera: np.ndarray,
-                 obstacle_height: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def render_scene(
+    world: World, camera: PinholeCamera, map_T_camera: np.ndarray, obstacle_height: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Ray-cast the scene: an RGB uint8 image and an (H, W) array of object indices (-1 = none)."""
     origin, rays = _camera_rays(camera, map_T_camera)
     depth = np.full(rays.shape[0], np.inf)
@@ -92,8 +101,9 @@ def _camera_rays(camera: PinholeCamera, map_T_camera: np.ndarray) -> tuple[np.nd
     return map_T_camera[:3, 3], rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
 
-def _draw_floor(world: World, origin: np.ndarray, rays: np.ndarray, depth: np.ndarray,
-                colour: np.ndarray) -> None:
+def _draw_floor(
+    world: World, origin: np.ndarray, rays: np.ndarray, depth: np.ndarray, colour: np.ndarray
+) -> None:
     down = rays[:, 2] < -1e-9
     t = np.where(down, -origin[2] / np.where(down, rays[:, 2], -1.0), np.inf)
     hit = origin[None, :2] + np.where(down, t, 0.0)[:, None] * rays[:, :2]
@@ -105,16 +115,23 @@ def _draw_floor(world: World, origin: np.ndarray, rays: np.ndarray, depth: np.nd
     depth[inside] = t[inside]
 
 
-def _draw_obstacles(world: World, origin: np.ndarray, rays: np.ndarray, depth: np.ndarray,
-                    colour: np.ndarray, height: float, chunk: int = 16) -> None:
+def _draw_obstacles(
+    world: World,
+    origin: np.ndarray,
+    rays: np.ndarray,
+    depth: np.ndarray,
+    colour: np.ndarray,
+    height: float,
+    chunk: int = 16,
+) -> None:
     ys, xs = np.nonzero(world.obstacles)
     lo = np.stack([xs * world.cell_size, ys * world.cell_size, np.zeros(len(xs))], axis=1)
     hi = lo + np.array([world.cell_size, world.cell_size, height])
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / rays
         for start in range(0, len(xs), chunk):  # slab test, boxes x rays, a few boxes at a time
-            t0 = (lo[start:start + chunk, None, :] - origin) * inv[None]
-            t1 = (hi[start:start + chunk, None, :] - origin) * inv[None]
+            t0 = (lo[start : start + chunk, None, :] - origin) * inv[None]
+            t1 = (hi[start : start + chunk, None, :] - origin) * inv[None]
             t_near = np.nanmax(np.minimum(t0, t1), axis=2)
             t_far = np.nanmin(np.maximum(t0, t1), axis=2)
             t_hit = np.where((t_far >= t_near) & (t_far > 0), np.maximum(t_near, 0), np.inf).min(axis=0)
@@ -123,14 +140,20 @@ def _draw_obstacles(world: World, origin: np.ndarray, rays: np.ndarray, depth: n
             depth[closer] = t_hit[closer]
 
 
-def _draw_objects(world: World, origin: np.ndarray, rays: np.ndarray, depth: np.ndarray,
-                  colour: np.ndarray) -> np.ndarray:
+def _draw_objects(
+    world: World, origin: np.ndarray, rays: np.ndarray, depth: np.ndarray, colour: np.ndarray
+) -> np.ndarray:
     ids = np.full(rays.shape[0], -1, dtype=np.int64)
     radius = object_radius(world)
     light = np.array([0.3, 0.2, 0.93])
     for index, obj in enumerate(world.objects):
-        centre = np.array([(obj.cell[0] + 0.5) * world.cell_size, (obj.cell[1] + 0.5) * world.cell_size,
-                           max(obj.height, radius)])
+        centre = np.array(
+            [
+                (obj.cell[0] + 0.5) * world.cell_size,
+                (obj.cell[1] + 0.5) * world.cell_size,
+                max(obj.height, radius),
+            ]
+        )
         offset = origin - centre
         b = rays @ offset
         disc = b * b - (offset @ offset - radius * radius)
@@ -180,9 +203,10 @@ class SimRobot(SupervisedRobot):
         self._connected = self._standing = True
         self._start_supervision()
 
-    def close(self) -> None:
+    def close(self) -> CloseReport:
         self._stop_supervision()
         self._connected = self._standing = False
+        return CloseReport()
 
     def pose(self) -> MapPose:
         return map_pose_of(self._world, self._grid_pose)
@@ -192,11 +216,19 @@ class SimRobot(SupervisedRobot):
             return LookResult(())
         pose = self.pose()
         cam = self.settings.camera
-        map_T_camera = optical_camera_pose(pose.x, pose.y, self.settings.camera_height, pose.yaw,
-                                           math.radians(self.settings.camera_pitch_deg))
+        map_T_camera = optical_camera_pose(
+            pose.x,
+            pose.y,
+            self.settings.camera_height,
+            pose.yaw,
+            math.radians(self.settings.camera_pitch_deg),
+        )
         image, ids = render_scene(self._world, cam, map_T_camera)
         frame = CameraFrame(self.source, image, cam.intrinsics, map_T_camera, time.time())
         return LookResult((frame,), tuple(detections_from_ids(self._world, ids, self.source)))
+
+    def power_on(self) -> None:
+        """The simulated motors are always on."""
 
     def stand(self) -> None:
         self._standing = True
@@ -205,16 +237,20 @@ class SimRobot(SupervisedRobot):
         self.stop()
         self._standing = False
 
-    def _run_primitive(self, action: Action, cancel: threading.Event) -> PrimitiveResult:
+    def _run_primitive(self, action: Action | None, cancel: threading.Event) -> PrimitiveResult:
+        """Moves are atomic: a stopped move has not happened; the robot is always on a centre."""
+        if action is None:
+            return PrimitiveResult(None, True, "already on a cell centre", self.pose())
         if not self._standing:
-            return PrimitiveResult(action, False, "robot is sitting", self.pose())
+            return replace(refused(action, "robot is sitting: stand it up first"), pose=self.pose())
         if action.is_move and self.settings.step_seconds > 0 and cancel.wait(self.settings.step_seconds):
-            return PrimitiveResult(action, False, "stopped", self.pose())
+            return PrimitiveResult(action, False, "stopped", self.pose(), Outcome.INTERRUPTED)
         with self._pose_lock:
             before = self._grid_pose
             self._grid_pose = transition(self._world, before, action)
-        blocked = action in (Action.FORWARD, Action.BACKWARD) and self._grid_pose == before
-        return PrimitiveResult(action, True, "blocked" if blocked else "", self.pose())
+        if action.is_move and self._grid_pose == before:
+            return PrimitiveResult(action, True, "blocked", self.pose(), Outcome.BLOCKED)
+        return PrimitiveResult(action, True, "", self.pose(), moved=self._grid_pose != before)
 
     def _send_stop(self) -> None:
         """Moves are atomic here: a cancelled move has not happened, so there is nothing to stop."""

@@ -4,7 +4,10 @@ It implements the services a LEGS session touches (auth, directory, robot id, ti
 estop, power, robot command, robot state, image) on bosdyn-api's servicer classes, over TLS, with
 its clock `clock_offset` seconds ahead of ours, a planar pose model driven by trajectory commands
 that honours their end times, synthetic camera images and fault hooks: `drop()`/`restore()` the
-connection, `steal_lease()`, `trip_estop()`, `stall(method, seconds)`, `block_path()`.
+connection, `steal_lease()`, `trip_estop()`, `stall(method, seconds)`, `freeze(seconds)` (every
+call stalls), `block_path()`, `restart()` (a new robot process on the same address: new token,
+lease epoch and clock, estop configuration and motors reset), `expire_token()`.
+Other clients (a tablet, in the tests) talk to it through the real SDK like LEGS does.
 
 Everything the fake receives is recorded in `commands` so tests can assert what reached the robot.
 """
@@ -16,7 +19,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent import futures
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TypeAlias, TypeVar
 
 import cv2
@@ -47,10 +50,10 @@ from bosdyn.api import (
     time_sync_pb2,
     time_sync_service_pb2_grpc,
 )
-from bosdyn.client.estop import response_from_challenge
 from bosdyn.client.lease import Lease, test_active_lease
 from bosdyn.client.math_helpers import SE3Pose
 from bosdyn.util import nsec_to_timestamp, set_timestamp_from_nsec, timestamp_to_nsec
+from fake_estop import EstopSystem
 from google.protobuf import wrappers_pb2
 from google.protobuf.message import Message
 
@@ -60,18 +63,26 @@ from robot_bridge.sim import PinholeCamera, render_scene
 
 SERVICES = {  # name: (type, servicer base, add function)
     "auth": ("bosdyn.api.AuthService", auth_service_pb2_grpc.add_AuthServiceServicer_to_server),
-    "directory": ("bosdyn.api.DirectoryService",
-                  directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server),
+    "directory": (
+        "bosdyn.api.DirectoryService",
+        directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server,
+    ),
     "robot-id": ("bosdyn.api.RobotIdService", robot_id_service_pb2_grpc.add_RobotIdServiceServicer_to_server),
-    "time-sync": ("bosdyn.api.TimeSyncService",
-                  time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server),
+    "time-sync": (
+        "bosdyn.api.TimeSyncService",
+        time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server,
+    ),
     "lease": ("bosdyn.api.LeaseService", lease_service_pb2_grpc.add_LeaseServiceServicer_to_server),
     "estop": ("bosdyn.api.EstopService", estop_service_pb2_grpc.add_EstopServiceServicer_to_server),
     "power": ("bosdyn.api.PowerService", power_service_pb2_grpc.add_PowerServiceServicer_to_server),
-    "robot-command": ("bosdyn.api.RobotCommandService",
-                      robot_command_service_pb2_grpc.add_RobotCommandServiceServicer_to_server),
-    "robot-state": ("bosdyn.api.RobotStateService",
-                    robot_state_service_pb2_grpc.add_RobotStateServiceServicer_to_server),
+    "robot-command": (
+        "bosdyn.api.RobotCommandService",
+        robot_command_service_pb2_grpc.add_RobotCommandServiceServicer_to_server,
+    ),
+    "robot-state": (
+        "bosdyn.api.RobotStateService",
+        robot_state_service_pb2_grpc.add_RobotStateServiceServicer_to_server,
+    ),
     "image": ("bosdyn.api.ImageService", image_service_pb2_grpc.add_ImageServiceServicer_to_server),
 }
 UNAUTHENTICATED_METHODS = {"GetAuthToken", "GetRobotId"}
@@ -106,29 +117,29 @@ class _Motion:
     at_goal: bool = False
 
 
-@dataclass
-class _Estop:
-    config_id: int = 1
-    endpoints: list[estop_pb2.EstopEndpoint] = field(default_factory=list)
-    challenge: int | None = None
-    level: int = estop_pb2.ESTOP_LEVEL_CUT
-    last_check_in: float = 0.0
-    timeout: float = 0.0
-    external_trip: bool = False
-
-
 class FakeSpot:
     """The fake robot. `start()` binds 127.0.0.1 on a free port; TLS cert/key as PEM bytes."""
 
-    def __init__(self, cert_pem: bytes, key_pem: bytes, *, clock_offset: float = 3600.0,
-                 username: str = "operator", password: str = "s3cret", scene: World | None = None,
-                 scene_pose: SE2 | None = None, speed: float = 2.0, turn_rate: float = 4.0) -> None:
+    def __init__(
+        self,
+        cert_pem: bytes,
+        key_pem: bytes,
+        *,
+        clock_offset: float = 3600.0,
+        username: str = "operator",
+        password: str = "s3cret",
+        scene: World | None = None,
+        scene_pose: SE2 | None = None,
+        speed: float = 2.0,
+        turn_rate: float = 4.0,
+    ) -> None:
         self.cert_pem, self.key_pem = cert_pem, key_pem
         self.clock_offset = clock_offset
         self.username, self.password = username, password
         self.scene = scene
         self.odom_T_vision = SE2(3.0, -2.0, 0.7)  # a vision frame that differs from odom
         self.speed, self.turn_rate = speed, turn_rate
+        self.restarts = 0
         self.token = "fake-token-1"
         self.port = 0
         self.commands: list[Command] = []
@@ -144,9 +155,12 @@ class FakeSpot:
         self.path_blocked = self.report_blocked = False
         self.lease: Lease | None = None
         self.lease_owner = lease_pb2.LeaseOwner()
+        self.lease_epoch = "fake-epoch-0"
         self.lease_sequence = 0
-        self.estop = _Estop()
+        self.estop = EstopSystem(self.robot_time)
         self._stalls: dict[str, list[float]] = {}
+        self._frozen_until = 0.0
+        self._thaw = threading.Event()  # set when the server stops: stalled calls end at once
         self._last_advance = self.robot_time()
         self._server: grpc.Server | None = None
         self._command_ids = 0
@@ -159,11 +173,13 @@ class FakeSpot:
             add(servicer, server)
         creds = grpc.ssl_server_credentials([(self.key_pem, self.cert_pem)])
         self.port = server.add_secure_port(f"127.0.0.1:{self.port}", creds)
+        self._thaw.clear()
         server.start()
         self._server = server
         return self.port
 
     def stop(self) -> None:
+        self._thaw.set()
         if self._server is not None:
             self._server.stop(grace=None)
             self._server = None
@@ -180,6 +196,37 @@ class FakeSpot:
         """Hold the next `count` calls of `method` (e.g. 'RobotCommand') for `seconds` each."""
         with self.lock:
             self._stalls.setdefault(method, []).extend([seconds] * count)
+
+    def freeze(self, seconds: float) -> None:
+        """The robot stops answering: every call that arrives in the next `seconds` is held until
+        then (and carried out after, as a late request would be)."""
+        with self.lock:
+            self._frozen_until = time.monotonic() + seconds
+
+    def restart(self, *, password: str | None = None) -> None:
+        """A new robot process on the same address: the old token is rejected, the lease has a
+        new epoch and no owner, the estop configuration is empty, the motors are off, and the
+        clock and odometry start again (the body stays where it stood)."""
+        self.stop()
+        with self.lock:
+            self.restarts += 1
+            self.token = f"fake-token-restart-{self.restarts}"
+            self.password = password or self.password
+            self.lease_epoch, self.lease_sequence = f"fake-epoch-{self.restarts}", 0
+            self.lease = Lease(lease_pb2.Lease(resource="body", epoch=self.lease_epoch, sequence=[0]))
+            self.lease_owner = lease_pb2.LeaseOwner()
+            self.estop = EstopSystem(self.robot_time)
+            self.motors_on = self.standing = False
+            self.motion, self.path_blocked = None, False
+            map_T_body = self.map_T_odom * self.odom_T_body
+            self.odom_T_body = SE2()  # odometry starts again where the body stands
+            self.map_T_odom = map_T_body
+        self.start()
+
+    def expire_token(self) -> None:
+        """The robot stops accepting the token it handed out (the lease and estop stay as they are)."""
+        with self.lock:
+            self.token = f"{self.token}-renewed"
 
     def steal_lease(self, client_name: str = "tablet") -> None:
         """Another client takes the body lease (as TakeLease would)."""
@@ -208,6 +255,11 @@ class FakeSpot:
         with self.lock:
             self.estop.external_trip = False
 
+    def estop_endpoints(self) -> list[str]:
+        """The names of the endpoints registered in the robot's estop configuration now."""
+        with self.lock:
+            return self.estop.registered_names()
+
     # --- the model -------------------------------------------------------------------------
     def robot_time(self) -> float:
         return time.time() + self.clock_offset
@@ -216,10 +268,7 @@ class FakeSpot:
         return int(self.robot_time() * 1e9)
 
     def estopped(self) -> bool:
-        e = self.estop
-        if e.external_trip or not e.endpoints:
-            return True
-        return e.level != estop_pb2.ESTOP_LEVEL_NONE or self.robot_time() - e.last_check_in > e.timeout
+        return self.estop.stopped()
 
     def advance(self) -> None:
         """Move the body toward the active goal at bounded speeds, never past its end time."""
@@ -257,8 +306,12 @@ class FakeSpot:
 
     def _new_lease(self, owner: lease_pb2.LeaseOwner) -> lease_pb2.Lease:
         self.lease_sequence += 1
-        proto = lease_pb2.Lease(resource="body", epoch="fake-epoch", sequence=[self.lease_sequence],
-                                client_names=[owner.client_name])
+        proto = lease_pb2.Lease(
+            resource="body",
+            epoch=self.lease_epoch,
+            sequence=[self.lease_sequence],
+            client_names=[owner.client_name],
+        )
         self.lease, self.lease_owner = Lease(proto), owner
         return proto
 
@@ -276,9 +329,9 @@ class FakeSpot:
                 context.abort(grpc.StatusCode.UNAUTHENTICATED, "401 missing or wrong user token")
         with self.lock:
             delays = self._stalls.get(method)
-            delay = delays.pop(0) if delays else 0.0
-        if delay:
-            time.sleep(delay)
+            delay = max(delays.pop(0) if delays else 0.0, self._frozen_until - time.monotonic())
+        if delay > 0:
+            self._thaw.wait(delay)
 
 
 class _Gate(grpc.ServerInterceptor):
@@ -287,8 +340,11 @@ class _Gate(grpc.ServerInterceptor):
     def __init__(self, fake: FakeSpot) -> None:
         self.fake = fake
 
-    def intercept_service(self, continuation: Callable[[grpc.HandlerCallDetails], _Handler],
-                          handler_call_details: grpc.HandlerCallDetails) -> _Handler:
+    def intercept_service(
+        self,
+        continuation: Callable[[grpc.HandlerCallDetails], _Handler],
+        handler_call_details: grpc.HandlerCallDetails,
+    ) -> _Handler:
         handler = continuation(handler_call_details)
         if handler is None or handler.unary_unary is None:
             return handler
@@ -298,8 +354,9 @@ class _Gate(grpc.ServerInterceptor):
             self.fake.gate(method, context)
             return inner(request, context)
 
-        return grpc.unary_unary_rpc_method_handler(behaviour, handler.request_deserializer,
-                                                   handler.response_serializer)
+        return grpc.unary_unary_rpc_method_handler(
+            behaviour, handler.request_deserializer, handler.response_serializer
+        )
 
 
 class _Servicer(
@@ -328,30 +385,37 @@ class _Servicer(
         return response
 
     # --- auth, directory, id, time sync ----------------------------------------------------
-    def GetAuthToken(self, request: auth_pb2.GetAuthTokenRequest,
-                     context: grpc.ServicerContext) -> auth_pb2.GetAuthTokenResponse:
+    def GetAuthToken(
+        self, request: auth_pb2.GetAuthTokenRequest, context: grpc.ServicerContext
+    ) -> auth_pb2.GetAuthTokenResponse:
         response = auth_pb2.GetAuthTokenResponse(status=auth_pb2.GetAuthTokenResponse.STATUS_INVALID_LOGIN)
         good_login = (request.username, request.password) == (self.fake.username, self.fake.password)
         if good_login or request.token == self.fake.token:
             response.status, response.token = auth_pb2.GetAuthTokenResponse.STATUS_OK, self.fake.token
         return self._reply(request, response)
 
-    def ListServiceEntries(self, request: directory_pb2.ListServiceEntriesRequest,
-                           context: grpc.ServicerContext) -> directory_pb2.ListServiceEntriesResponse:
-        entries = [directory_pb2.ServiceEntry(name=name, type=kind, authority=f"{name}.spot.robot",
-                                              user_token_required=name != "robot-id")
-                   for name, (kind, _add) in SERVICES.items()]
+    def ListServiceEntries(
+        self, request: directory_pb2.ListServiceEntriesRequest, context: grpc.ServicerContext
+    ) -> directory_pb2.ListServiceEntriesResponse:
+        entries = [
+            directory_pb2.ServiceEntry(
+                name=name, type=kind, authority=f"{name}.spot.robot", user_token_required=name != "robot-id"
+            )
+            for name, (kind, _add) in SERVICES.items()
+        ]
         return self._reply(request, directory_pb2.ListServiceEntriesResponse(service_entries=entries))
 
-    def GetRobotId(self, request: robot_id_pb2.RobotIdRequest,
-                   context: grpc.ServicerContext) -> robot_id_pb2.RobotIdResponse:
+    def GetRobotId(
+        self, request: robot_id_pb2.RobotIdRequest, context: grpc.ServicerContext
+    ) -> robot_id_pb2.RobotIdResponse:
         robot_id = robot_id_pb2.RobotId(serial_number="fake-spot-0001", species="spot", nickname="fake")
         return self._reply(request, robot_id_pb2.RobotIdResponse(robot_id=robot_id))
 
-    def TimeSyncUpdate(self, request: time_sync_pb2.TimeSyncUpdateRequest,
-                       context: grpc.ServicerContext) -> time_sync_pb2.TimeSyncUpdateResponse:
+    def TimeSyncUpdate(
+        self, request: time_sync_pb2.TimeSyncUpdateRequest, context: grpc.ServicerContext
+    ) -> time_sync_pb2.TimeSyncUpdateResponse:
         received = self.fake.robot_nsec()
-        response = time_sync_pb2.TimeSyncUpdateResponse(clock_identifier="fake-clock")
+        response = time_sync_pb2.TimeSyncUpdateResponse(clock_identifier=f"fake-clock-{self.fake.restarts}")
         state = response.state
         if request.HasField("previous_round_trip"):
             rt = request.previous_round_trip
@@ -367,8 +431,9 @@ class _Servicer(
         return self._reply(request, response, received)
 
     # --- lease -----------------------------------------------------------------------------
-    def AcquireLease(self, request: lease_pb2.AcquireLeaseRequest,
-                     context: grpc.ServicerContext) -> lease_pb2.AcquireLeaseResponse:
+    def AcquireLease(
+        self, request: lease_pb2.AcquireLeaseRequest, context: grpc.ServicerContext
+    ) -> lease_pb2.AcquireLeaseResponse:
         fake, response = self.fake, lease_pb2.AcquireLeaseResponse()
         with fake.lock:
             if fake.lease_owner.client_name:
@@ -381,8 +446,9 @@ class _Servicer(
                 response.status = lease_pb2.AcquireLeaseResponse.STATUS_OK
         return self._reply(request, response)
 
-    def TakeLease(self, request: lease_pb2.TakeLeaseRequest,
-                  context: grpc.ServicerContext) -> lease_pb2.TakeLeaseResponse:
+    def TakeLease(
+        self, request: lease_pb2.TakeLeaseRequest, context: grpc.ServicerContext
+    ) -> lease_pb2.TakeLeaseResponse:
         fake, response = self.fake, lease_pb2.TakeLeaseResponse(status=lease_pb2.TakeLeaseResponse.STATUS_OK)
         with fake.lock:
             owner = lease_pb2.LeaseOwner(client_name=request.header.client_name, user_name=fake.username)
@@ -390,8 +456,9 @@ class _Servicer(
             response.lease_owner.CopyFrom(owner)
         return self._reply(request, response)
 
-    def ReturnLease(self, request: lease_pb2.ReturnLeaseRequest,
-                    context: grpc.ServicerContext) -> lease_pb2.ReturnLeaseResponse:
+    def ReturnLease(
+        self, request: lease_pb2.ReturnLeaseRequest, context: grpc.ServicerContext
+    ) -> lease_pb2.ReturnLeaseResponse:
         fake, response = self.fake, lease_pb2.ReturnLeaseResponse()
         with fake.lock:
             returned = Lease(request.lease).compare(fake.lease) if fake.lease is not None else None
@@ -402,14 +469,16 @@ class _Servicer(
                 response.status = lease_pb2.ReturnLeaseResponse.STATUS_NOT_ACTIVE_LEASE
         return self._reply(request, response)
 
-    def RetainLease(self, request: lease_pb2.RetainLeaseRequest,
-                    context: grpc.ServicerContext) -> lease_pb2.RetainLeaseResponse:
+    def RetainLease(
+        self, request: lease_pb2.RetainLeaseRequest, context: grpc.ServicerContext
+    ) -> lease_pb2.RetainLeaseResponse:
         with self.fake.lock:
             result = self.fake.check_lease(request.lease)
         return self._reply(request, lease_pb2.RetainLeaseResponse(lease_use_result=result))
 
-    def ListLeases(self, request: lease_pb2.ListLeasesRequest,
-                   context: grpc.ServicerContext) -> lease_pb2.ListLeasesResponse:
+    def ListLeases(
+        self, request: lease_pb2.ListLeasesRequest, context: grpc.ServicerContext
+    ) -> lease_pb2.ListLeasesResponse:
         fake, response = self.fake, lease_pb2.ListLeasesResponse()
         with fake.lock:
             resource = response.resources.add(resource="body", lease_owner=fake.lease_owner)
@@ -417,79 +486,62 @@ class _Servicer(
                 resource.lease.CopyFrom(fake.lease.lease_proto)
         return self._reply(request, response)
 
-    # --- estop -----------------------------------------------------------------------------
-    def _estop_config(self) -> estop_pb2.EstopConfig:
-        e = self.fake.estop
-        return estop_pb2.EstopConfig(endpoints=e.endpoints, unique_id=str(e.config_id))
-
-    def GetEstopConfig(self, request: estop_pb2.GetEstopConfigRequest,
-                       context: grpc.ServicerContext) -> estop_pb2.GetEstopConfigResponse:
+    # --- estop (the model is fake_estop.EstopSystem) ------------------------------------------
+    def GetEstopConfig(
+        self, request: estop_pb2.GetEstopConfigRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.GetEstopConfigResponse:
         with self.fake.lock:
-            config = self._estop_config()
+            config = self.fake.estop.config()
         return self._reply(request, estop_pb2.GetEstopConfigResponse(request=request, active_config=config))
 
-    def SetEstopConfig(self, request: estop_pb2.SetEstopConfigRequest,
-                       context: grpc.ServicerContext) -> estop_pb2.SetEstopConfigResponse:
+    def SetEstopConfig(
+        self, request: estop_pb2.SetEstopConfigRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.SetEstopConfigResponse:
         fake, response = self.fake, estop_pb2.SetEstopConfigResponse(request=request)
         with fake.lock:
-            e = fake.estop
-            if fake.motors_on:
-                response.status = estop_pb2.SetEstopConfigResponse.STATUS_MOTORS_ON
-            elif request.target_config_id != str(e.config_id):
-                response.status = estop_pb2.SetEstopConfigResponse.STATUS_INVALID_ID
-            else:
-                e.config_id += 1
-                e.endpoints = [estop_pb2.EstopEndpoint(role=ep.role, name=ep.name, timeout=ep.timeout,
-                                                       unique_id=f"endpoint-{e.config_id}-{i}")
-                               for i, ep in enumerate(request.config.endpoints)]
-                response.status = estop_pb2.SetEstopConfigResponse.STATUS_SUCCESS
-            response.active_config.CopyFrom(self._estop_config())
+            fake.advance()
+            response.status = fake.estop.set_config(request, fake.motors_on)
+            response.active_config.CopyFrom(fake.estop.config())
         return self._reply(request, response)
 
-    def RegisterEstopEndpoint(self, request: estop_pb2.RegisterEstopEndpointRequest,
-                              context: grpc.ServicerContext) -> estop_pb2.RegisterEstopEndpointResponse:
+    def RegisterEstopEndpoint(
+        self, request: estop_pb2.RegisterEstopEndpointRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.RegisterEstopEndpointResponse:
         fake, response = self.fake, estop_pb2.RegisterEstopEndpointResponse(request=request)
         with fake.lock:
-            e = fake.estop
-            slot = next((ep for ep in e.endpoints if ep.role == request.target_endpoint.role), None)
-            if request.target_config_id != str(e.config_id) or slot is None:
-                response.status = estop_pb2.RegisterEstopEndpointResponse.STATUS_CONFIG_MISMATCH
-            else:
-                slot.name = request.new_endpoint.name
-                slot.timeout.CopyFrom(request.new_endpoint.timeout)
-                e.timeout = request.new_endpoint.timeout.ToTimedelta().total_seconds()
-                response.new_endpoint.CopyFrom(slot)
-                response.status = estop_pb2.RegisterEstopEndpointResponse.STATUS_SUCCESS
+            response.status, slot = fake.estop.register(request)
+            if slot is not None:
+                response.new_endpoint.CopyFrom(slot.endpoint)
         return self._reply(request, response)
 
-    def EstopCheckIn(self, request: estop_pb2.EstopCheckInRequest,
-                     context: grpc.ServicerContext) -> estop_pb2.EstopCheckInResponse:
+    def DeregisterEstopEndpoint(
+        self, request: estop_pb2.DeregisterEstopEndpointRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.DeregisterEstopEndpointResponse:
+        fake, response = self.fake, estop_pb2.DeregisterEstopEndpointResponse(request=request)
+        with fake.lock:
+            fake.advance()
+            response.status = fake.estop.deregister(request, fake.motors_on)
+        return self._reply(request, response)
+
+    def EstopCheckIn(
+        self, request: estop_pb2.EstopCheckInRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.EstopCheckInResponse:
         fake, response = self.fake, estop_pb2.EstopCheckInResponse(request=request)
         with fake.lock:
-            e = fake.estop
-            known = any(ep.unique_id == request.endpoint.unique_id for ep in e.endpoints)
-            if not known:
-                response.status = estop_pb2.EstopCheckInResponse.STATUS_ENDPOINT_UNKNOWN
-            elif e.challenge is None or request.challenge != e.challenge or \
-                    request.response != response_from_challenge(e.challenge):
-                response.status = estop_pb2.EstopCheckInResponse.STATUS_INCORRECT_CHALLENGE_RESPONSE
-            else:
-                e.level, e.last_check_in = request.stop_level, fake.robot_time()
-                response.status = estop_pb2.EstopCheckInResponse.STATUS_OK
-            e.challenge = int.from_bytes(np.random.default_rng().bytes(8), "little")
-            response.challenge = e.challenge
+            response.status, response.challenge = fake.estop.check_in(request)
         return self._reply(request, response)
 
-    def GetEstopSystemStatus(self, request: estop_pb2.GetEstopSystemStatusRequest,
-                             context: grpc.ServicerContext) -> estop_pb2.GetEstopSystemStatusResponse:
+    def GetEstopSystemStatus(
+        self, request: estop_pb2.GetEstopSystemStatusRequest, context: grpc.ServicerContext
+    ) -> estop_pb2.GetEstopSystemStatusResponse:
         with self.fake.lock:
-            level = estop_pb2.ESTOP_LEVEL_CUT if self.fake.estopped() else estop_pb2.ESTOP_LEVEL_NONE
-        status = estop_pb2.EstopSystemStatus(stop_level=level)
+            status = self.fake.estop.status()
         return self._reply(request, estop_pb2.GetEstopSystemStatusResponse(status=status))
 
     # --- power -----------------------------------------------------------------------------
-    def PowerCommand(self, request: power_pb2.PowerCommandRequest,
-                     context: grpc.ServicerContext) -> power_pb2.PowerCommandResponse:
+    def PowerCommand(
+        self, request: power_pb2.PowerCommandRequest, context: grpc.ServicerContext
+    ) -> power_pb2.PowerCommandResponse:
         fake, response = self.fake, power_pb2.PowerCommandResponse(power_command_id=1)
         with fake.lock:
             fake.advance()
@@ -504,19 +556,27 @@ class _Servicer(
                 response.status = power_pb2.STATUS_SUCCESS
         return self._reply(request, response)
 
-    def PowerCommandFeedback(self, request: power_pb2.PowerCommandFeedbackRequest,
-                             context: grpc.ServicerContext) -> power_pb2.PowerCommandFeedbackResponse:
+    def PowerCommandFeedback(
+        self, request: power_pb2.PowerCommandFeedbackRequest, context: grpc.ServicerContext
+    ) -> power_pb2.PowerCommandFeedbackResponse:
         return self._reply(request, power_pb2.PowerCommandFeedbackResponse(status=power_pb2.STATUS_SUCCESS))
 
     # --- robot command ---------------------------------------------------------------------
-    def RobotCommand(self, request: robot_command_pb2.RobotCommandRequest,
-                     context: grpc.ServicerContext) -> robot_command_pb2.RobotCommandResponse:
+    def RobotCommand(
+        self, request: robot_command_pb2.RobotCommandRequest, context: grpc.ServicerContext
+    ) -> robot_command_pb2.RobotCommandResponse:
         fake = self.fake
         with fake.lock:
             fake.advance()
             fake._command_ids += 1
-            record = Command(fake._command_ids, _command_kind(request.command), request.header.client_name,
-                             fake.robot_time(), False, "")
+            record = Command(
+                fake._command_ids,
+                _command_kind(request.command),
+                request.header.client_name,
+                fake.robot_time(),
+                False,
+                "",
+            )
             response = robot_command_pb2.RobotCommandResponse(robot_command_id=record.id)
             response.lease_use_result.CopyFrom(fake.check_lease(request.lease))
             response.status = self._accept(request.command, record, response.lease_use_result)
@@ -525,8 +585,9 @@ class _Servicer(
             fake.commands.append(record)
         return self._reply(request, response)
 
-    def _accept(self, command: robot_command_pb2.RobotCommand, record: Command,
-                lease_result: lease_pb2.LeaseUseResult) -> int:
+    def _accept(
+        self, command: robot_command_pb2.RobotCommand, record: Command, lease_result: lease_pb2.LeaseUseResult
+    ) -> int:
         fake, status = self.fake, robot_command_pb2.RobotCommandResponse
         if lease_result.status != lease_pb2.LeaseUseResult.STATUS_OK:
             return status.STATUS_UNKNOWN
@@ -563,8 +624,9 @@ class _Servicer(
         fake.motion = _Motion(record, goal)
         return status.STATUS_OK
 
-    def RobotCommandFeedback(self, request: robot_command_pb2.RobotCommandFeedbackRequest,
-                             context: grpc.ServicerContext) -> robot_command_pb2.RobotCommandFeedbackResponse:
+    def RobotCommandFeedback(
+        self, request: robot_command_pb2.RobotCommandFeedbackRequest, context: grpc.ServicerContext
+    ) -> robot_command_pb2.RobotCommandFeedbackResponse:
         fake = self.fake
         response = robot_command_pb2.RobotCommandFeedbackResponse()
         with fake.lock:
@@ -594,17 +656,22 @@ class _Servicer(
             traj.status = traj.STATUS_STOPPED if stopped else traj.STATUS_IN_PROGRESS
             traj.body_movement_status = traj.BODY_STATUS_SETTLED if stopped else traj.BODY_STATUS_MOVING
             if not (blocked and not fake.report_blocked):
-                traj.final_goal_status = (traj.FINAL_GOAL_STATUS_BLOCKED if blocked else
-                                          traj.FINAL_GOAL_STATUS_ACHIEVABLE if at_goal else
-                                          traj.FINAL_GOAL_STATUS_IN_PROGRESS)
+                traj.final_goal_status = (
+                    traj.FINAL_GOAL_STATUS_BLOCKED
+                    if blocked
+                    else traj.FINAL_GOAL_STATUS_ACHIEVABLE
+                    if at_goal
+                    else traj.FINAL_GOAL_STATUS_IN_PROGRESS
+                )
             if not current:
                 mobility.status = fb_status.STATUS_COMMAND_OVERRIDDEN
             elif fake.robot_time() > (record.end_time or 0.0) and not stopped:
                 mobility.status = fb_status.STATUS_COMMAND_TIMED_OUT
 
     # --- robot state and images ------------------------------------------------------------
-    def GetRobotState(self, request: robot_state_pb2.RobotStateRequest,
-                      context: grpc.ServicerContext) -> robot_state_pb2.RobotStateResponse:
+    def GetRobotState(
+        self, request: robot_state_pb2.RobotStateRequest, context: grpc.ServicerContext
+    ) -> robot_state_pb2.RobotStateResponse:
         fake = self.fake
         with fake.lock:
             fake.advance()
@@ -614,10 +681,13 @@ class _Servicer(
             charge = wrappers_pb2.DoubleValue(value=87.5)
             state.battery_states.add(identifier="battery", charge_percentage=charge)
             es = robot_state_pb2.EStopState
-            for name, kind, tripped in (("hardware_estop", es.TYPE_HARDWARE, fake.estop.external_trip),
-                                        ("software_estop", es.TYPE_SOFTWARE, fake.estopped())):
-                state.estop_states.add(name=name, type=kind,
-                                       state=es.STATE_ESTOPPED if tripped else es.STATE_NOT_ESTOPPED)
+            for name, kind, tripped in (
+                ("hardware_estop", es.TYPE_HARDWARE, fake.estop.external_trip),
+                ("software_estop", es.TYPE_SOFTWARE, fake.estopped()),
+            ):
+                state.estop_states.add(
+                    name=name, type=kind, state=es.STATE_ESTOPPED if tripped else es.STATE_NOT_ESTOPPED
+                )
             state.kinematic_state.transforms_snapshot.CopyFrom(self._snapshot())
             set_timestamp_from_nsec(state.kinematic_state.acquisition_timestamp, fake.robot_nsec())
         return self._reply(request, robot_state_pb2.RobotStateResponse(robot_state=state))
@@ -627,9 +697,12 @@ class _Servicer(
         odom_T_body = self.fake.odom_T_body.matrix()
         odom_T_body[2, 3] = BODY_HEIGHT
         body_T_odom = np.linalg.inv(odom_T_body)
-        edges = {"body": (np.eye(4), ""), "odom": (body_T_odom, "body"),
-                 "vision": (body_T_odom @ self.fake.odom_T_vision.matrix(), "body"),
-                 "frontleft_fisheye": (BODY_T_CAMERA, "body")}
+        edges = {
+            "body": (np.eye(4), ""),
+            "odom": (body_T_odom, "body"),
+            "vision": (body_T_odom @ self.fake.odom_T_vision.matrix(), "body"),
+            "frontleft_fisheye": (BODY_T_CAMERA, "body"),
+        }
         snapshot = geometry_pb2.FrameTreeSnapshot()
         for child, (matrix, parent) in edges.items():
             edge = snapshot.child_to_parent_edge_map[child]
@@ -637,13 +710,15 @@ class _Servicer(
             edge.parent_tform_child.CopyFrom(SE3Pose.from_matrix(matrix).to_proto())
         return snapshot
 
-    def ListImageSources(self, request: image_pb2.ListImageSourcesRequest,
-                         context: grpc.ServicerContext) -> image_pb2.ListImageSourcesResponse:
+    def ListImageSources(
+        self, request: image_pb2.ListImageSourcesRequest, context: grpc.ServicerContext
+    ) -> image_pb2.ListImageSourcesResponse:
         sources = [_image_source(name) for name in CAMERA_SOURCES]
         return self._reply(request, image_pb2.ListImageSourcesResponse(image_sources=sources))
 
-    def GetImage(self, request: image_pb2.GetImageRequest,
-                 context: grpc.ServicerContext) -> image_pb2.GetImageResponse:
+    def GetImage(
+        self, request: image_pb2.GetImageRequest, context: grpc.ServicerContext
+    ) -> image_pb2.GetImageResponse:
         fake, response = self.fake, image_pb2.GetImageResponse()
         with fake.lock:
             fake.advance()
@@ -676,16 +751,19 @@ class _Servicer(
 def _command_kind(command: robot_command_pb2.RobotCommand) -> str:
     if command.HasField("full_body_command"):
         return {"stop_request": "stop", "safe_power_off_request": "safe_power_off"}.get(
-            command.full_body_command.WhichOneof("command") or "", "other")
+            command.full_body_command.WhichOneof("command") or "", "other"
+        )
     mobility = command.synchronized_command.mobility_command
     return {"se2_trajectory_request": "trajectory", "stand_request": "stand", "sit_request": "sit"}.get(
-        mobility.WhichOneof("command") or "", "other")
+        mobility.WhichOneof("command") or "", "other"
+    )
 
 
 def _image_source(name: str) -> image_pb2.ImageSource:
     k = CAMERA.intrinsics
-    source = image_pb2.ImageSource(name=name, cols=CAMERA.width, rows=CAMERA.height,
-                                   image_type=image_pb2.ImageSource.IMAGE_TYPE_VISUAL)
+    source = image_pb2.ImageSource(
+        name=name, cols=CAMERA.width, rows=CAMERA.height, image_type=image_pb2.ImageSource.IMAGE_TYPE_VISUAL
+    )
     intrinsics = source.pinhole.intrinsics
     intrinsics.focal_length.x, intrinsics.focal_length.y = k[0, 0], k[1, 1]
     intrinsics.principal_point.x, intrinsics.principal_point.y = k[0, 2], k[1, 2]
@@ -707,8 +785,11 @@ def _encode(rgb: np.ndarray, request: image_pb2.ImageRequest, image: image_pb2.I
     bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     ok, jpeg = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     assert ok, "JPEG encoding failed"
-    image.format, image.pixel_format, image.data = (image_pb2.Image.FORMAT_JPEG,
-                                                    image_pb2.Image.PIXEL_FORMAT_RGB_U8, jpeg.tobytes())
+    image.format, image.pixel_format, image.data = (
+        image_pb2.Image.FORMAT_JPEG,
+        image_pb2.Image.PIXEL_FORMAT_RGB_U8,
+        jpeg.tobytes(),
+    )
 
 
 def wait_for(condition: Callable[[], bool], timeout: float = 5.0, period: float = 0.05) -> bool:

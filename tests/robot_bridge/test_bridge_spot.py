@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import math
-import threading
 import time
 from dataclasses import replace
 
 import numpy as np
 import pytest
 from bosdyn.api import image_pb2
-from fake_spot import BODY_T_CAMERA, CAMERA, FakeSpot, _encode, wait_for
+from fake_spot import BODY_T_CAMERA, CAMERA, _encode, wait_for
+from spot_support import (
+    accepted_motion_after,
+    assert_motion_stopped,
+    fake_owner_is_us,
+    moving_forward,
+    settings_for,
+)
 
 from legs_core.domain import Action, transition
 from legs_core.perception.camera import CameraPose, Intrinsics
@@ -20,74 +26,23 @@ from legs_core.world import Pose
 from robot_bridge import BridgeState, EstopTripped, LeaseLost, RobotError, SafetySettings
 from robot_bridge.geometry import SE2
 from robot_bridge.sim import render_scene
-from robot_bridge.spot import SpotRobot, SpotSettings, decode_image
+from robot_bridge.spot import SpotRobot, SpotSettings
+from robot_bridge.spot_images import decode_image
 
 
-def settings_for(fake: FakeSpot, test_ca, **overrides) -> SpotSettings:
-    env = {"SPOT_HOST": "127.0.0.1", "SPOT_USERNAME": fake.username, "SPOT_PASSWORD": fake.password,
-           "SPOT_PORT": str(fake.port), "SPOT_CA": str(test_ca.ca_path)}
-    return SpotSettings.from_env(env, **overrides)
-
-
-@pytest.fixture
-def spot(fake_spot, test_ca, kitchen):
-    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca))
-    robot.connect()
-    yield robot
-    robot.close()
-
-
-@pytest.fixture
-def slow_fake(fake_spot):
-    """Slow the fake down so that a fault can land in the middle of a move (0.5 m in 2.5 s)."""
-    fake_spot.speed, fake_spot.turn_rate = 0.2, 0.6
-    return fake_spot
-
-
-def moving_forward(robot: SpotRobot, fake: FakeSpot):
-    """Start a FORWARD on a thread; return the thread's result holder once the fake moves."""
-    result: list = []
-    thread = threading.Thread(target=lambda: result.append(robot.execute(Action.FORWARD)), daemon=True)
-    thread.start()
-    assert wait_for(lambda: len(fake.motion_commands()) > 0 and fake.motion is not None)
-    time.sleep(0.3)
-    return thread, result
-
-
-def assert_motion_stopped(fake: FakeSpot, horizon: float = 1.0) -> None:
-    """Within the command horizon the fake stops moving, stays still, and short of the goal."""
-    time.sleep(horizon + 0.2)
-    before = fake.pose()
-    time.sleep(0.5)
-    after = fake.pose()
-    assert (after.x, after.y, after.yaw) == pytest.approx((before.x, before.y, before.yaw), abs=1e-9)
-    goal = [c for c in fake.motion_commands() if c.accepted][-1].goal
-    assert goal is not None and math.hypot(goal.x - after.x, goal.y - after.y) > 0.05
-
-
-def accepted_motion_after(fake: FakeSpot, robot_time: float) -> list:
-    return [c for c in fake.motion_commands() if c.accepted and c.received > robot_time]
-
-
-def test_connect_authenticates_syncs_time_takes_estop_and_lease_powers_on_and_stands(fake_spot, spot):
+def test_run_after_connect_powers_on_and_stands(fake_spot, spot):
     health = spot.health()
     assert health.state is BridgeState.READY
     assert (health.connected, health.has_lease, health.estopped, health.powered) == (True, True, False, True)
     assert health.battery == pytest.approx(87.5)
+    assert health.checked_at is not None and abs(health.checked_at - time.time()) < 1.0
     for call in ("GetAuthToken", "TimeSyncUpdate", "SetEstopConfig", "RegisterEstopEndpoint", "EstopCheckIn",
-                 "AcquireLease", "PowerCommand", "RobotCommand"):
+                 "AcquireLease", "PowerCommand", "RobotCommand"):  # fmt: skip
         assert call in fake_spot.calls
     assert fake_spot.lease_owner.client_name.startswith("legs")
     assert fake_spot.motors_on and fake_spot.standing and not fake_spot.estopped()
     assert any(c.kind == "stand" and c.accepted for c in fake_spot.commands)
     assert spot.pose().grid == Pose(0, 0, 0)
-
-
-def test_a_wrong_password_is_refused_with_a_clear_error(fake_spot, test_ca, kitchen):
-    robot = SpotRobot(kitchen, replace(settings_for(fake_spot, test_ca), password="wrong"))
-    with pytest.raises(RobotError, match="InvalidLoginError"):
-        robot.connect()
-    assert not fake_spot.lease_owner.client_name and not fake_spot.motors_on
 
 
 def test_each_primitive_moves_the_fake_by_one_cell_or_a_quarter_turn(fake_spot, spot, kitchen):
@@ -125,6 +80,7 @@ def test_motion_commands_end_within_a_second_in_the_robot_clock(fake_spot, spot)
 def test_the_vision_frame_works_too(fake_spot, test_ca, kitchen):
     robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca, pose_frame="vision"))
     robot.connect()
+    robot.resume()
     before = fake_spot.pose()
     assert robot.execute(Action.FORWARD).ok
     after = fake_spot.pose()
@@ -164,15 +120,20 @@ def test_a_frame_handed_to_perception_puts_the_red_cup_in_its_map_cell(fake_spot
     k, (height, width) = frame.intrinsics, frame.image.shape[:2]
     intrinsics = Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], width, height)
     regions = propose_regions(frame.image)
-    cells = mark_cells(regions, intrinsics, CameraPose.from_matrix(frame.map_T_camera), kitchen.cell_size,
-                       kitchen.shape)
-    red = [int(cell) for region, cell in zip(regions, cells, strict=True)
-           if region.mean_rgb[0] > 2 * max(region.mean_rgb[1:])]
+    cells = mark_cells(
+        regions, intrinsics, CameraPose.from_matrix(frame.map_T_camera), kitchen.cell_size, kitchen.shape
+    )
+    red = [
+        int(cell)
+        for region, cell in zip(regions, cells, strict=True)
+        if region.mean_rgb[0] > 2 * max(region.mean_rgb[1:])
+    ]
     assert red == [kitchen.cell_index(*kitchen.object("cup_floor").cell)]
 
 
-@pytest.mark.parametrize("pixel_format", [image_pb2.Image.PIXEL_FORMAT_RGB_U8,
-                                          image_pb2.Image.PIXEL_FORMAT_GREYSCALE_U8])
+@pytest.mark.parametrize(
+    "pixel_format", [image_pb2.Image.PIXEL_FORMAT_RGB_U8, image_pb2.Image.PIXEL_FORMAT_GREYSCALE_U8]
+)
 def test_raw_images_decode(pixel_format):
     rgb = np.random.default_rng(0).integers(0, 255, (6, 8, 3), dtype=np.uint8)
     image = image_pb2.Image()
@@ -245,10 +206,6 @@ def test_a_stolen_lease_stops_motion_and_pauses(slow_fake, spot):
     assert spot.state is BridgeState.READY
 
 
-def fake_owner_is_us(fake: FakeSpot) -> bool:
-    return fake.lease_owner.client_name.startswith("legs")
-
-
 def test_an_estop_trip_stops_motion_and_pauses(slow_fake, spot):
     thread, result = moving_forward(spot, slow_fake)
     slow_fake.trip_estop()
@@ -293,30 +250,22 @@ def test_a_lost_operator_heartbeat_stops_the_spot(fake_spot, test_ca, kitchen):
     safety = SafetySettings(heartbeat_timeout=0.5, watchdog_period=0.1)
     robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca, safety=safety))
     robot.connect()
+    robot.resume()
     start = fake_spot.robot_time()
     assert wait_for(lambda: robot.state is BridgeState.PAUSED, timeout=3)
     assert "heartbeat" in (robot.health().pause_reason or "")
-    assert any(c.kind == "stop" and c.received > start for c in fake_spot.commands)
+    # pause() enters PAUSED first, then sends the stop: wait for the stop to arrive
+    assert wait_for(lambda: any(c.kind == "stop" and c.received > start for c in fake_spot.commands))
     robot.close()
-
-
-def test_close_sits_powers_off_and_returns_the_lease(fake_spot, test_ca, kitchen):
-    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca))
-    robot.connect()
-    robot.close()
-    kinds = [c.kind for c in fake_spot.commands if c.accepted]
-    assert kinds[-2:] == ["sit", "safe_power_off"]
-    assert not fake_spot.motors_on and not fake_spot.lease_owner.client_name
-    assert robot.state is BridgeState.DISCONNECTED and not robot.health().connected
-    robot.close()  # idempotent
 
 
 def test_settings_come_from_the_environment():
     with pytest.raises(RobotError, match="SPOT_HOST, SPOT_USERNAME, SPOT_PASSWORD"):
         SpotSettings.from_env({})
     with pytest.raises(RobotError, match="SPOT_PORT"):
-        SpotSettings.from_env({"SPOT_HOST": "h", "SPOT_USERNAME": "u", "SPOT_PASSWORD": "p",
-                               "SPOT_PORT": "4x"})
+        SpotSettings.from_env(
+            {"SPOT_HOST": "h", "SPOT_USERNAME": "u", "SPOT_PASSWORD": "p", "SPOT_PORT": "4x"}
+        )
     s = SpotSettings.from_env({"SPOT_HOST": "10.0.0.3", "SPOT_USERNAME": "u", "SPOT_PASSWORD": "hunter2"})
     assert (s.host, s.port, s.ca_path, s.password) == ("10.0.0.3", None, None, "hunter2")
     assert "hunter2" not in repr(s)
@@ -335,20 +284,9 @@ def test_se2_composes_and_inverts():
     assert (identity.x, identity.y, identity.yaw) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
 
 
-def test_connect_refuses_a_lease_held_by_someone_else_and_cleans_up(fake_spot, test_ca, kitchen):
-    fake_spot.steal_lease("tablet")
-    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca, estop_timeout=0.6))
-    with pytest.raises(LeaseLost, match="held by another client"):
-        robot.connect()
-    assert fake_spot.lease_owner.client_name == "tablet" and not fake_spot.motors_on
-    check_ins = fake_spot.calls.count("EstopCheckIn")
-    time.sleep(0.8)  # the estop keep-alive (every 0.2 s) was shut down with the failed connect
-    assert fake_spot.calls.count("EstopCheckIn") == check_ins
-    assert robot.state is BridgeState.DISCONNECTED and not robot.health().connected
-
-
-@pytest.mark.parametrize(("field", "value"), [("command_horizon", 5.0), ("resend_period", 1.0),
-                                              ("pose_frame", "gps")])
+@pytest.mark.parametrize(
+    ("field", "value"), [("command_horizon", 5.0), ("resend_period", 1.0), ("pose_frame", "gps")]
+)
 def test_unsafe_settings_are_refused(field, value):
     with pytest.raises(RobotError, match=field):
         SpotSettings("h", "u", "p", **{field: value})
