@@ -3,9 +3,12 @@
 Static parts (floor grid, obstacles, objects with labels) are drawn once per scene; every frame
 moves the robot and its camera fan, repaints the heatmap of the chosen layer, redraws the gesture
 cone and the human, and updates the charts and the latest camera frame: with the robot's
-detections, or, after an instruction grounded on that frame, its Set-of-Marks marks, each with
-its number and kappa (the best in green). Drawing runs on the view's own thread from the newest
-frame, so a slow browser or a big scene never holds up the session loop.
+detections, or, after an instruction grounded on that frame, the Set-of-Marks marks that match
+the words (`server.frame.matching_marks`), each with its number and kappa (the best in green).
+The view reads nothing of the session: it is a listener of published frames (`Published`,
+immutable), and draws the newest on its own thread, so a slow browser or a big scene never holds
+up the session loop. Every user-supplied text in the side panel goes through
+`server.text.markdown_text` (viser renders Markdown as HTML).
 """
 
 from __future__ import annotations
@@ -18,14 +21,17 @@ from typing import Any
 import numpy as np
 import viser
 
+from legs_core.config import VisionConfig
 from legs_core.world import World
 from robot_bridge import LookResult
 from robot_bridge.sim import object_colour
 
 from .colormap import OBSTACLE, colourise, css_gradient
+from .frame import Frame, FrameFound, HistoryPoint, Published, matching_marks
 from .grounding import Grounding
 from .session import Session
-from .stream import Frame, dequantise
+from .stream import dequantise
+from .text import markdown_text
 
 PIXELS_PER_CELL = 16
 TARGET_GOLD = (255, 196, 0)
@@ -67,10 +73,44 @@ def cone_wire(
     return np.array([[apex, apex + length * axis], *spokes, *rim])
 
 
-def layer_image(frame: dict[str, Any], world: World) -> np.ndarray:
-    """RGB image of the frame's chosen layer, one block of pixels per cell, row 0 = map row 0."""
-    name = frame.get("layer", "belief")
-    text = frame["belief"] if name == "belief" else frame["layers"].get(name)
+def fan_segments(pose: tuple[int, int, int], world: World, vision: VisionConfig) -> np.ndarray:
+    """(N, 2, 3) segments of the camera fan from grid `pose`, in the map frame, clipped to the map."""
+    x, y, heading = pose
+    cs, yaw = world.cell_size, heading * math.pi / 2
+    rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    flat = fan_outline(vision.fov_deg, vision.max_range)[..., :2] @ rotation.T + (
+        (x + 0.5) * cs,
+        (y + 0.5) * cs,
+    )
+    size = (world.width * cs, world.height * cs)
+    kept = [seg for seg in (clip_segment(a, b, size) for a, b in flat) if seg is not None]
+    segments = np.zeros((len(kept), 2, 3))
+    if kept:
+        segments[..., :2] = kept
+    return segments
+
+
+def clip_segment(a: np.ndarray, b: np.ndarray, size: tuple[float, float]) -> np.ndarray | None:
+    """The part of segment a-b inside [0, size[0]] x [0, size[1]] (Liang-Barsky), None if none."""
+    d, lo, hi = b - a, 0.0, 1.0
+    for k in (0, 1):
+        for p, q in ((-d[k], a[k]), (d[k], size[k] - a[k])):
+            if p == 0:
+                if q < 0:
+                    return None
+                continue
+            t = q / p
+            lo, hi = (max(lo, t), hi) if p < 0 else (lo, min(hi, t))
+    return None if lo > hi else np.array([a + lo * d, a + hi * d])
+
+
+def layer_text(frame: Frame) -> str | None:
+    """The quantised map of the frame's chosen layer (None: that modality has no evidence yet)."""
+    return frame.belief if frame.layer == "belief" else frame.layers.get(frame.layer)
+
+
+def layer_image(text: str | None, world: World) -> np.ndarray:
+    """RGB image of a quantised layer, one block of pixels per cell, row 0 = map row 0."""
     h, w = world.shape
     values = np.zeros(h * w) if text is None else dequantise(text, 1.0)
     rgb = colourise(values.reshape(h, w)).astype(float)
@@ -84,8 +124,7 @@ class SceneView:
 
     def __init__(self, server: viser.ViserServer) -> None:
         self.server = server
-        self._session: Session | None = None
-        self._latest: Frame | None = None
+        self._latest: Published | None = None
         self._wake = threading.Event()
         self._world: World | None = None
         self._look: LookResult | None = None  # the look drawn last (held, so it is not a reused id)
@@ -98,7 +137,6 @@ class SceneView:
 
     def attach(self, session: Session) -> None:
         """Follow `session`: every frame it publishes is drawn (the newest one, when busy)."""
-        self._session = session
         session.add_listener(self.offer)
 
     def _aim(self, client: viser.ClientHandle) -> None:
@@ -106,8 +144,8 @@ class SceneView:
         if self._eye is not None:
             client.camera.position, client.camera.look_at = self._eye
 
-    def offer(self, frame: Frame) -> None:
-        self._latest = frame
+    def offer(self, published: Published) -> None:
+        self._latest = published
         self._wake.set()
 
     # --- GUI ----------------------------------------------------------------------------------
@@ -158,29 +196,29 @@ class SceneView:
         while True:
             self._wake.wait()
             self._wake.clear()
-            frame, session = self._latest, self._session
-            if frame is None or session is None:
+            published = self._latest
+            if published is None:
                 continue
             try:
-                self.draw(session, frame)
+                self.draw(published)
             except Exception as exc:  # a drawing bug must not end the view
                 self._status.content = f"**3D view error:** {exc}"
 
-    def draw(self, session: Session, frame: Frame) -> None:
-        """Bring the scene up to `frame` (runs on the view's thread)."""
-        world, data = session.world, frame.data
+    def draw(self, published: Published) -> None:
+        """Bring the scene up to `published` (runs on the view's thread)."""
+        world, frame = published.world, published.frame
         with self.server.atomic():
             if world is not self._world:
-                self._draw_static(session, world)
-            self._draw_robot(world, data)
-            self._heatmap.image = layer_image(data, world)
-            self._draw_target(world, data)
-            self._draw_cone(world, data)
-            self._draw_charts(session, "target" in data)
-            self._status.content = _status_markdown(data)
-        self._draw_camera(session)
+                self._draw_static(world, frame)
+            self._draw_robot(world, frame, published.vision)
+            self._heatmap.image = layer_image(layer_text(frame), world)
+            self._draw_target(world, frame)
+            self._draw_cone(world, frame)
+            self._draw_charts(published.history, frame.target is not None)
+            self._status.content = status_markdown(frame)
+        self._draw_camera(published.look, published.grounding)
 
-    def _draw_static(self, session: Session, world: World) -> None:
+    def _draw_static(self, world: World, frame: Frame) -> None:
         scene, cs = self.server.scene, world.cell_size
         scene.reset()
         size = (world.width * cs, world.height * cs)
@@ -197,7 +235,7 @@ class SceneView:
         )
         self._heatmap = scene.add_image(
             "/floor/heatmap",
-            layer_image(session.frame().data, world),
+            layer_image(layer_text(frame), world),
             size[0],
             size[1],
             format="png",
@@ -247,15 +285,6 @@ class SceneView:
             scene.add_cylinder(
                 f"/robot/leg{i}", radius=0.025, height=0.3, color=(60, 60, 60), position=(dx, dy, 0.15)
             )
-        vision = session.config.vision
-        scene.add_line_segments(
-            "/robot/fan",
-            fan_outline(vision.fov_deg, vision.max_range),
-            colors=(60, 190, 255),
-            thickness=2.5,
-            thickness_units="screen",
-            position=(0, 0, 0.03),
-        )
         self._target_ring = scene.add_cylinder(
             "/target", radius=0.22, height=0.02, color=TARGET_GOLD, visible=False
         )
@@ -265,22 +294,30 @@ class SceneView:
             self._aim(client)
         self._world, self._cone = world, None
 
-    def _draw_robot(self, world: World, data: dict[str, Any]) -> None:
-        x, y, heading = data["pose"]
+    def _draw_robot(self, world: World, frame: Frame, vision: VisionConfig) -> None:
+        x, y, heading = frame.pose
         cs = world.cell_size
         self._robot.position = ((x + 0.5) * cs, (y + 0.5) * cs, 0.0)
         self._robot.wxyz = yaw_wxyz(heading * math.pi / 2)
+        self.server.scene.add_line_segments(  # in the map frame: clipped to the map, not the robot's
+            "/fan",
+            fan_segments(frame.pose, world, vision),
+            colors=(60, 190, 255),
+            thickness=2.5,
+            thickness_units="screen",
+            position=(0, 0, 0.03),
+        )
 
-    def _draw_target(self, world: World, data: dict[str, Any]) -> None:
-        target = data.get("target")
+    def _draw_target(self, world: World, frame: Frame) -> None:
+        target = frame.target
         self._target_ring.visible = target is not None
         if target is not None:
             cx, cy = world.object(target).cell
             self._target_ring.position = ((cx + 0.5) * world.cell_size, (cy + 0.5) * world.cell_size, 0.01)
 
-    def _draw_cone(self, world: World, data: dict[str, Any]) -> None:
-        cone = data.get("cone")
-        key = None if cone is None else tuple(cone["apex"] + cone["axis"] + [cone["sigma_deg"]])
+    def _draw_cone(self, world: World, frame: Frame) -> None:
+        cone = frame.cone
+        key = None if cone is None else (*cone.apex, *cone.axis, cone.sigma_deg)
         if key == self._cone:
             return
         self._cone = key
@@ -289,9 +326,9 @@ class SceneView:
             for name in ("/gesture/cone", "/gesture/human", "/gesture/head", "/gesture/arm"):
                 scene.remove_by_name(name)
             return
-        apex, axis = np.array(cone["apex"]), np.array(cone["axis"])
+        apex, axis = np.array(cone.apex), np.array(cone.axis)
         length = _cone_length(apex, axis, (world.width * world.cell_size, world.height * world.cell_size))
-        wire = cone_wire(apex, axis, math.radians(cone["sigma_deg"]), length)  # opening: one sigma_g
+        wire = cone_wire(apex, axis, math.radians(cone.sigma_deg), length)  # opening: one sigma_g
         colours = np.tile(np.array([255, 120, 40], dtype=np.uint8), (len(wire), 2, 1))
         colours[0] = (230, 40, 20)  # the axis, darker
         scene.add_line_segments(
@@ -319,19 +356,17 @@ class SceneView:
             thickness_units="screen",
         )
 
-    def _draw_charts(self, session: Session, reveal: bool) -> None:
-        history = list(session.episode.history)
-        if len(history) < 2:
-            history = history * 2 if history else [(0, 0.0, 0.0, None)] * 2
-        steps = np.array([h[0] for h in history], dtype=float)
-        self._entropy.data = (steps, np.array([h[1] for h in history]))
-        self._maxb.data = (steps, np.array([h[2] for h in history]))
+    def _draw_charts(self, history: tuple[HistoryPoint, ...], reveal: bool) -> None:
+        points = list(history) * 2 if len(history) < 2 else list(history)
+        points = points or [HistoryPoint(0, 0.0, 0.0, None)] * 2
+        steps = np.array([p.step for p in points], dtype=float)
+        self._entropy.data = (steps, np.array([p.entropy for p in points]))
+        self._maxb.data = (steps, np.array([p.max_belief for p in points]))
         self._target.visible = reveal
         if reveal:
-            self._target.data = (steps, np.array([h[3] or 0.0 for h in history]))
+            self._target.data = (steps, np.array([p.target_belief or 0.0 for p in points]))
 
-    def _draw_camera(self, session: Session) -> None:
-        look, grounding = session.episode.look, session.episode.grounding
+    def _draw_camera(self, look: LookResult | None, grounding: Grounding | None) -> None:
         if look is None or not look.frames or (look is self._look and grounding is self._grounding):
             return
         self._look, self._grounding = look, grounding
@@ -342,14 +377,14 @@ class SceneView:
 
 
 def camera_panel(look: LookResult, grounding: Grounding | None) -> np.ndarray:
-    """The look's first frame with the Set-of-Marks marks of `grounding` when it was grounded on
-    this look (each numbered and captioned with its kappa, the best in green), else with the
-    robot's detections."""
+    """The look's first frame with the Set-of-Marks marks of `grounding` that match the words
+    when it was grounded on this look (each numbered and captioned with its kappa, the best in
+    green), else with the robot's detections."""
     from legs_core.perception.draw import draw_marks
 
     frame = look.frames[0]
     grounded = grounding.marks if grounding is not None and grounding.look is look else ()
-    marks = [m for m in grounded if m.source == frame.source]
+    marks = matching_marks([m for m in grounded if m.source == frame.source])
     if not marks:
         return draw_marks(frame.image, [d.bbox for d in look.detections])
     best = max(marks, key=lambda m: m.kappa).number
@@ -368,18 +403,28 @@ def _cone_length(apex: np.ndarray, axis: np.ndarray, size: tuple[float, float]) 
     return float(min(positive)) if positive else 1.0
 
 
-def _status_markdown(data: dict[str, Any]) -> str:
+def status_markdown(frame: Frame) -> str:
+    """The side panel's status; user-supplied text (instructions, ids, labels) escaped."""
     lines = [
-        f"**Step {data['step']}** · {data['status']} · solver `{data['solver']}`"
-        + (f" · last action **{data['action']}**" if data.get("action") else ""),
-        f"entropy {data['entropy']:.2f} nats · max belief {data['max_belief']:.3f}"
-        + (f" · target belief {data['target_belief']:.3f}" if "target_belief" in data else ""),
+        f"**Step {frame.step}** · {frame.status} · solver `{markdown_text(frame.solver)}`"
+        + (f" · last action **{frame.action}**" if frame.action else ""),
+        f"entropy {frame.entropy:.2f} nats · max belief {frame.max_belief:.3f}"
+        + (f" · target belief {frame.target_belief:.3f}" if frame.target_belief is not None else ""),
     ]
-    if data.get("instruction"):
-        lines.append(f"instruction: “{data['instruction']}”")
-    if data.get("found"):
-        found = data["found"]
-        verdict = "" if found["success"] is None else (" ✔ correct" if found["success"] else " ✘ wrong")
-        lines.append(f"FIND → {found['object_id'] or 'cell ' + str(found['cell'])}{verdict}")
-    lines.append(f"showing layer: **{data.get('layer', 'belief')}**")
+    for text in frame.instructions:
+        lines.append(f"instruction: “{markdown_text(text)}”")
+    if frame.found is not None:
+        lines.append(found_markdown(frame.found))
+    if frame.error:
+        lines.append(f"⚠ {markdown_text(frame.error)}")
+    lines.append(f"showing layer: **{frame.layer}**")
     return "  \n".join(lines)
+
+
+def found_markdown(found: FrameFound) -> str:
+    """The result of FIND: what it named and, when known, whether it was right."""
+    what = markdown_text(found.label or found.object_id) if found.object_id else f"cell {found.cell}"
+    if found.cell < 0:
+        what = "nothing in view"
+    verdict = "" if found.success is None else (" ✔ correct" if found.success else " ✘ wrong")
+    return f"**FIND → {what}**{verdict}"

@@ -1,88 +1,58 @@
-"""A session: one robot, its world, belief, planner and the loop that drives them (DESIGN.md step 2).
+"""A session: one robot, its episode and the loop that drives the episode's search agent.
 
-The loop does what `legs_core.sim.episode.run_episode` does, one step at a time and with a Robot:
-plan -> act -> on LOOK the robot's detections of the kind of object the instruction asks for (its
-look-alikes) become a VisionObservation, scored against the look-alike map, fused (Eq. 1) into the
-belief (Eq. 3) -> FIND names `model.find_target`. Planning runs on the session's planner thread and
-robot calls on worker threads, so the event loop (REST, websockets, STOP) never waits on them.
+The search itself is `legs_core.agent.SearchAgent`; a step here is `run_episode`'s, with a Robot.
+The session does the asynchronous work around it: threads, the robot, recording, publishing
+(docs/architecture.md, "The server"). Its rules:
 
-Human input (language, gesture) is kept as per-modality evidence, the sum of each modality's
-log-likelihood maps. The belief is their fusion with the current weights: changing a weight
-rebuilds the belief from the evidence, so the effect of a weight shows at once.
+- Threads. Public methods, the loop and publishing run on the event loop thread; every call on
+  the agent runs on the one agent thread (`server.workers.AgentThread`), so a plan needs no copy
+  of the belief; robot calls run on worker threads. REST, websockets and STOP wait on none.
+- Order. The act lock orders changes to the episode: a step holds it from plan to publish, so
+  human input, a settings change or a reset waits for the step in flight (at most one planning
+  budget and one robot primitive). STOP and pause take no lock: they halt the loop and the robot
+  at once, and a plan that returns after them is dropped.
+- Episodes. A new episode (recording, agent with any carried-over evidence, pose) is built
+  completely before it is swapped in, under the act lock.
+- Publishing. A frame is built from the episode and its agent's latest snapshot (never from the
+  agent). A step's events and frame are committed to the recording in one transaction before the
+  frame reaches any listener, so a kill -9 loses at most the step in flight.
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import copy
 import logging
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Executor, Future, ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from concurrent.futures import Executor
+from dataclasses import astuple, replace
 from typing import Any
 
 import numpy as np
 
-from legs_core.belief import BELIEFS, Belief, entropy, make_belief, max_belief
+from legs_core.agent import SearchAgent
+from legs_core.belief import BELIEFS
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
-from legs_core.observation import GestureCone, LookalikeMap, VisionObservation, fuse
+from legs_core.observation import GestureCone
 from legs_core.perception.settings import PerceptionSettings
-from legs_core.planning import PLANNERS, Planner, PlanningModel, PlanStats, make_planner
-from legs_core.world import Pose, World
-from robot_bridge import BridgeState, LookResult, Robot, RobotError
+from legs_core.planning import PLANNERS, PlanningModel
+from legs_core.world import World
 
-from .grounding import Grounding, gesture_layer, ground_instruction, language_layer
-from .recording import Recorder
-from .stream import Frame, likelihood_layer, quantise
+from .episode import MODES, Episode, HumanInput, Mode
+from .frame import Published, cone_json, scene_json
+from .grounding import Grounding, gesture_layer, language_layer
+from .recording import Event, Recorder
+from .robot_link import RobotFactory, RobotLink
+from .settings import ENGINE, LAYERS, LoopSettings, SessionError
+from .steps import act, action_event, ground, observe_human
+from .workers import AgentThread, RecorderThread
+
+__all__ = ["LoopSettings", "Session", "SessionError", "cone_json"]
 
 _LOG = logging.getLogger(__name__)
-MODALITIES = ("vision", "gesture", "language")
-LAYERS = ("belief", *MODALITIES)
-RobotFactory = Callable[[World], Robot]
-FrameListener = Callable[[Frame], None]
-
-
-class SessionError(Exception):
-    """A request the session cannot honour now (the message says why); the API answers 409."""
-
-
-@dataclass
-class LoopSettings:
-    """What the operator changes live, besides the engine's config."""
-
-    solver: str = "pouct"
-    belief: str = "histogram"
-    step_interval_s: float = 0.5  # at least this long between loop steps, so people can follow
-    continuous: bool = False  # after FIND search again from the start, same input (kiosks, benchmarks)
-    pause_after_find_s: float = 2.0  # continuous mode: how long a result stays up before the next episode
-    reveal_target: bool = False  # show the true target (simulation only) to everyone
-    layer: str = "belief"  # which map the 3D view shows: the fused belief or one modality
-    use_embeddings: bool = True  # ground language with the embedding model when it is installed
-
-
-@dataclass
-class Episode:
-    """Everything that a reset forgets."""
-
-    recording: int
-    pose: Pose
-    lookalikes: LookalikeMap  # where look-alikes of the target have been seen (the vision model's)
-    step: int = 0
-    status: str = "paused"  # running | paused | done
-    action: str | None = None
-    evidence: dict[str, np.ndarray] = field(default_factory=dict)
-    cone: GestureCone | None = None
-    instruction: str | None = None
-    grounding: Grounding | None = None
-    look: LookResult | None = None
-    detections: list[dict[str, Any]] = field(default_factory=list)
-    found: dict[str, Any] | None = None
-    history: list[tuple[int, float, float, float | None]] = field(default_factory=list)
-    error: str | None = None
+FrameListener = Callable[[Published], None]
 
 
 class Session:
@@ -100,65 +70,59 @@ class Session:
         seed: int = 0,
         perception: PerceptionSettings | None = None,
     ) -> None:
-        self.world = world
-        self.config = config
+        self.world, self.config = world, config
         self.settings = settings or LoopSettings()
         self.perception = perception or PerceptionSettings.from_env()
-        self.robot_kind = robot_kind
-        self.recorder = recorder
-        self._robot_factory = robot_factory
+        self.robot_kind, self.recorder = robot_kind, recorder
+        self.model = PlanningModel.build(world, config)
+        self._robot = RobotLink(robot_factory, robot_kind, self._background)
         self._perception_pool = perception_pool
-        self._plan_pool = ThreadPoolExecutor(1, thread_name_prefix="legs-planner")
-        self._record_pool = ThreadPoolExecutor(1, thread_name_prefix="legs-recorder")
+        self._agents, self._recorder = AgentThread(), RecorderThread(recorder)
         self._rng = np.random.default_rng(seed)
         self._act_lock = asyncio.Lock()
+        self._acting = asyncio.Lock()  # held while a primitive is carried out and published
         self._running = asyncio.Event()
         self._listeners: list[FrameListener] = []
-        self._task: asyncio.Task[None] | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self.model = PlanningModel.build(world, config)
-        self.robot: Robot | None = None
-        self.belief: Belief = make_belief(self.settings.belief, world, config, self._rng)
-        self.planner: Planner = make_planner(self.settings.solver, self.model)
-        self.plan_stats = PlanStats()
-        self.episode = Episode(recording=0, pose=world.robot, lookalikes=LookalikeMap(world, config.vision))
+        self._tasks: set[asyncio.Task[None]] = set()
+        self._episode: Episode | None = None
+        self._latest: Published | None = None
         self.step_seconds: deque[float] = deque(maxlen=500)  # work time of recent loop steps (no pacing)
         self.loop_steps = 0  # steps the loop has taken since the server started
 
-    # --- lifecycle -------------------------------------------------------------------------
+    @property
+    def episode(self) -> Episode:
+        if self._episode is None:
+            raise SessionError("the session is not open")
+        return self._episode
+
     async def open(self) -> None:
         """Connect the robot, start a recording and the background loop."""
-        self._loop = asyncio.get_running_loop()
-        await self._new_episode(self.world, new_robot=True)
-        self._task = asyncio.create_task(self._run(), name="legs-session-loop")
+        async with self._act_lock:
+            await self._connect(self.world)
+            await self._swap(await self._new_episode(HumanInput(), {}))
+        self._tasks.add(asyncio.create_task(self._run(), name="legs-session-loop"))
 
     async def close(self) -> None:
         self._running.clear()
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-        if self.robot is not None:
-            await asyncio.to_thread(self.robot.close)
-        self._plan_pool.shutdown(wait=True)
-        self._record_pool.shutdown(wait=True)
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+        if self._episode is not None:
+            await self._recorder.finish(self._episode.recording)
+        await self._robot.close()
+        self._agents.shutdown()
+        self._recorder.shutdown()
 
     def add_listener(self, listener: FrameListener) -> None:
-        """Call `listener(frame)` on the event loop for every published frame."""
+        """Call `listener(published)` on the event loop for every published frame."""
         self._listeners.append(listener)
 
     # --- control ---------------------------------------------------------------------------
     async def start(self) -> None:
         """Run the loop; resumes a robot paused by STOP (the operator asked for motion)."""
-        if self.episode.status == "done":
-            raise SessionError("the episode has ended with FIND: reset to start a new one")
-        robot = self._robot()
-        if robot.state is BridgeState.PAUSED:
-            try:
-                await asyncio.to_thread(robot.resume)
-            except RobotError as exc:
-                raise SessionError(str(exc)) from None
-        self.episode.status, self.episode.error = "running", None
+        ep = self._live()
+        await self._robot.resume()
+        ep.status, ep.error = "running", None
         self._running.set()
         await self._control("start")
 
@@ -167,206 +131,118 @@ class Session:
         await self._control("pause")
 
     async def stop(self) -> None:
-        """STOP: halt the loop and the robot at once, ahead of anything queued."""
+        """STOP: halt the loop and the robot at once, ahead of anything queued. Answers once the
+        primitive in flight (cut short by the robot's stop) is recorded; a plan in flight is dropped."""
         self._halt()
-        await asyncio.to_thread(self._robot().stop)
-        await self._control("stop")
+        await self._robot.stop()
+        async with self._acting:
+            await self._control("stop")
 
     async def step(self) -> None:
         """One plan-act step while the loop is paused."""
         if self.episode.status == "running":
             raise SessionError("the loop is running: pause it to step")
-        await self._plan_and_act(from_loop=False)
+        await self._step(from_loop=False)
 
     async def reset(self, world: World | None = None) -> None:
-        """A new episode (and a new recording): fresh belief, planner and, for a sim, robot."""
+        """A new episode (and a new recording): fresh agent and, for a sim or a new scene, robot."""
         self._halt()
         async with self._act_lock:
-            await self._new_episode(
-                world or self.world, new_robot=world is not None or self.robot_kind == "sim"
-            )
+            if world is not None or self.robot_kind == "sim":
+                await self._connect(world or self.world)
+            await self._swap(await self._new_episode(HumanInput(), {}))
 
     async def command(self, action: Action) -> None:
         """One operator-chosen primitive, handled like a planned one (the planner follows along)."""
         if self.episode.status == "running":
             raise SessionError("the loop is running: pause it before driving the robot by hand")
-        if self.episode.status == "done":
-            raise SessionError("the episode has ended with FIND: reset to start a new one")
         async with self._act_lock:
-            await self._act(action, self.planner)
+            await self._act(self._live(), action)
 
     async def posture(self, name: str) -> None:
         """stand or sit."""
-        robot = self._robot()
-        await asyncio.to_thread(robot.stand if name == "stand" else robot.sit)
+        await self._robot.posture(name)
         await self._control(name)
 
     def heartbeat(self) -> None:
-        if self.robot is not None:
-            self.robot.heartbeat()
+        self._robot.heartbeat()
 
     async def configure(self, changes: dict[str, Any]) -> None:
         """Live changes: solver, belief, fusion weights, planner budget, loop settings, view."""
-        engine: dict[str, Any] = {k: changes.pop(k) for k in ("fusion", "planner") if k in changes}
-        settings = replace(self.settings, **changes)
-        _check_choice("solver", settings.solver, sorted(PLANNERS))
-        _check_choice("belief", settings.belief, BELIEFS)
-        _check_choice("layer", settings.layer, LAYERS)
-        rebuild = (
-            bool(engine) or settings.solver != self.settings.solver or settings.belief != self.settings.belief
-        )
-        self.settings = settings
-        if engine:
-            self.config = self.config.replace(**engine)
-            self.model = PlanningModel.build(self.world, self.config, sensor=self.model.sensor)
-        if rebuild:
-            await self._rebuild()
-        await self._control("configure", {**changes, **engine})
+        engine: dict[str, Any] = {k: changes.pop(k) for k in ENGINE if k in changes}
+        settings = self.settings.changed(changes)
+        async with self._act_lock:
+            old, self.settings = self.settings, settings
+            if engine:
+                self.config = self.config.replace(**engine)
+                self.model = PlanningModel.build(self.world, self.config, sensor=self.model.sensor)
+            if engine or settings.rebuilds(old):
+                model, ep = self.model, self.episode
+                _, ep.state = await self._agents.call(
+                    ep.agent, lambda a: a.reconfigure(model, settings.belief, settings.solver)
+                )
+            await self._control("configure", {**changes, **engine})
 
     # --- human input ----------------------------------------------------------------------
-    async def instruct(self, text: str) -> Grounding:
-        """A typed or transcribed instruction: kappa per scene object and per Set-of-Marks mark of
-        the robot's latest camera frames -> kappa per cell -> Eq. 5 -> the belief."""
-        try:
-            look, problem = await self._latest_look(), None
-        except (RobotError, SessionError) as exc:  # no frames: the objects' kappa still grounds it
-            look, problem = None, f"no camera frame: {exc}"
-        loop = asyncio.get_running_loop()
-        grounding = await loop.run_in_executor(
-            self._perception_pool,
-            ground_instruction,
-            self.world,
-            text,
-            look,
-            self.settings.use_embeddings,
-            self.perception,
+    async def instruct(self, text: str, mode: Mode = "replace") -> Grounding:
+        """A typed or transcribed instruction that replaces the ones in effect (or, `mode="add"`,
+        joins them): kappa per scene object and per Set-of-Marks mark of the robot's latest camera
+        frames -> kappa per cell -> Eq. 5 -> the belief."""
+        if mode not in MODES:
+            raise ValueError(f"mode: {mode!r} is not one of {list(MODES)}")
+        world, config, pool = self.world, self.config, self._perception_pool
+        grounding, look = await ground(
+            world, text, self._robot, pool, self.settings.use_embeddings, self.perception
         )
-        if problem is not None:
-            grounding = replace(grounding, mark_error=problem)
-        self.episode.instruction, self.episode.grounding = text, grounding
-        await self._human_input(
-            "language",
-            language_layer(self.world, grounding, self.config),
-            {"text": text, **grounding.to_json()},
+        self.episode.look = self.episode.look or look  # for the viewers; not a LOOK observation
+        await self._human(
+            lambda a: observe_human(a, mode, language=language_layer(world, grounding, config)),
+            lambda human: human.instructed(text, grounding, mode),
+            {"modality": "language", "mode": mode, "text": text, **grounding.to_json()},
         )
         return grounding
 
     async def point(self, cone: GestureCone, source: str) -> None:
-        """A pointing gesture as a cone in the map frame -> Eq. 6 -> the belief."""
-        self.episode.cone = cone
-        await self._human_input(
-            "gesture", gesture_layer(self.world, cone), {"source": source, **cone_json(cone)}
+        """A pointing gesture (a cone in the map frame) that replaces the last -> Eq. 6 -> the belief."""
+        world = self.world
+        await self._human(
+            lambda a: observe_human(a, "replace", gesture=gesture_layer(world, cone)),
+            lambda human: replace(human, cone=cone),
+            {"modality": "gesture", "source": source, **cone_json(cone)},
         )
 
     def record_input(self, payload: dict[str, Any]) -> None:
         """An input that changes nothing by itself (e.g. a transcript), kept in the recording."""
-        self._record("input", payload)
+        self._recorder.queue(self.episode.recording, self.episode.step, [Event("input", payload)])
 
     async def latest_camera_pose(self) -> np.ndarray:
-        """The map_T_camera of the robot's camera now (looking if it has not looked yet)."""
-        look = await self._latest_look()
-        if not look.frames:
-            raise SessionError("the robot has no camera frame to place the gesture image in the map")
-        return look.frames[0].map_T_camera
-
-    # --- frames ----------------------------------------------------------------------------
-    def frame(self) -> Frame:
-        """The session as the viewers see it now."""
-        ep, world = self.episode, self.world
-        p = self.belief.probabilities()
-        belief, peak = quantise(p)
-        cell, best = max_belief(p)
-        layers = {name: quantise(likelihood_layer(ll))[0] for name, ll in ep.evidence.items()}  # type: ignore[arg-type]
-        pose = pack_pose(world, ep.pose)
-        data: dict[str, Any] = {
-            "type": "frame",
-            "recording": ep.recording,
-            "step": ep.step,
-            "status": ep.status,
-            "shape": list(world.shape),
-            "pose": [ep.pose.x, ep.pose.y, ep.pose.heading],
-            "action": ep.action,
-            "belief": belief,
-            "belief_peak": peak,
-            "layers": layers,
-            "layer": self.settings.layer,
-            "cone": None if ep.cone is None else cone_json(ep.cone),
-            "fan": self.model.sensor.fan(pose)[0].tolist(),
-            "detections": ep.detections,
-            "entropy": entropy(p),
-            "max_belief": best,
-            "max_cell": cell,
-            "found": ep.found,
-            "instruction": ep.instruction,
-            "grounder": ep.grounding.grounder if ep.grounding else None,
-            "marks": ep.grounding.marks_json() if ep.grounding else None,
-            "solver": self.settings.solver,
-            "plan": _plan_json(self.plan_stats),
-            "error": ep.error,
-        }
-        if self.settings.reveal_target and world.target is not None:
-            data["target"] = world.target
-            data["target_belief"] = float(p.flat[world.target_cell or 0])
-        return Frame(data)
+        """The map_T_camera of the robot's latest camera frame (looking if it has not looked yet)."""
+        return await self._robot.camera_pose()
 
     def state(self) -> dict[str, Any]:
-        """Session state for GET /api/session."""
-        robot = self.robot
-        health = robot.health() if robot is not None else None
+        """Session state for GET /api/session; `frame` is the latest published one."""
         return {
-            "scene": _scene_json(self.world, self.settings.reveal_target),
+            "scene": scene_json(self.world, self.settings.reveal_target),
             "config": self.config.to_dict(),
             "settings": self.settings.__dict__.copy(),
-            "robot": {
-                "kind": self.robot_kind,
-                "state": health.state.value if health else "disconnected",
-                "battery": health.battery if health else None,
-                "last_error": health.last_error if health else None,
-            },
-            "frame": self.frame().data,
-            "history": self.history(),
+            "robot": self._robot.health(),
+            "frame": None if self._latest is None else self._latest.frame.model_dump(mode="json"),
+            "history": [list(astuple(p)) for p in self.episode.visible_history(self.settings.reveal_target)],
             "solvers": sorted(PLANNERS),
             "beliefs": list(BELIEFS),
             "layers": list(LAYERS),
         }
 
-    def history(self) -> list[list[float | None]]:
-        """[step, entropy, max belief, target belief] per step; the target's only when revealed."""
-        reveal = self.settings.reveal_target
-        return [[step, h, m, t if reveal else None] for step, h, m, t in self.episode.history]
-
-    # --- internals -------------------------------------------------------------------------
-    def _robot(self) -> Robot:
-        if self.robot is None:
-            raise SessionError("the robot is not connected")
-        return self.robot
-
-    async def _latest_look(self) -> LookResult:
-        """The episode's latest look, or, before its first, the robot's camera frames now (kept as
-        the latest look, for the viewers; not a LOOK observation: the belief does not change)."""
-        look = self.episode.look
-        if look is None or not look.frames:
-            look = await asyncio.to_thread(self._robot().look)
-            if self.episode.look is None:
-                self.episode.look = look
-        return look
-
-    def _halt(self) -> None:
-        self._running.clear()
-        if self.episode.status == "running":
-            self.episode.status = "paused"
-
+    # --- the loop --------------------------------------------------------------------------
     async def _run(self) -> None:
         while True:
             await self._running.wait()
             started = time.perf_counter()
             try:
-                await self._plan_and_act(from_loop=True)
+                await self._step(from_loop=True)
             except Exception as exc:  # keep the loop alive; show the operator what happened
                 _LOG.exception("session step failed")
-                self._halt()
-                self.episode.error = f"step failed: {exc}"
-                self._publish()
+                await self._fail(f"step failed: {exc}")
             elapsed = time.perf_counter() - started
             self.step_seconds.append(elapsed)
             self.loop_steps += 1
@@ -377,234 +253,108 @@ class Session:
     async def _continue_after_find(self) -> None:
         """The same search again from the start: a new episode that keeps the human's input."""
         await asyncio.sleep(self.settings.pause_after_find_s)
-        if not self._running.is_set():
-            return
-        old = self.episode
         async with self._act_lock:
-            await self._new_episode(self.world, new_robot=self.robot_kind == "sim")
-            ep = self.episode
-            ep.evidence = {m: old.evidence[m] for m in ("gesture", "language") if m in old.evidence}
-            ep.cone, ep.instruction, ep.grounding = old.cone, old.instruction, old.grounding
-            if ep.evidence:
-                self._record(
-                    "input",
-                    {
-                        "modality": "carried over",
-                        "from_recording": old.recording,
-                        "instruction": old.instruction,
-                        "modalities": sorted(ep.evidence),
-                    },
-                )
-                await self._rebuild()
-            ep.status = "running"
-            self._publish()
+            old = self.episode
+            if not self._running.is_set() or old.status != "done":
+                return  # paused, or reset meanwhile
+            if self.robot_kind == "sim":
+                await self._connect(self.world)
+            carried, events = old.carried()
+            await self._swap(await self._new_episode(old.human, carried, status="running"), *events)
 
-    async def _plan_and_act(self, from_loop: bool) -> None:
+    async def _human(
+        self,
+        observe: Callable[[SearchAgent], None],
+        human: Callable[[HumanInput], HumanInput],
+        payload: dict[str, Any],
+    ) -> None:
+        """Human evidence into the agent, the episode's human input updated, the input recorded."""
         async with self._act_lock:
-            if self.episode.status == "done":
-                raise SessionError("the episode has ended with FIND: reset to start a new one")
-            planner, pose = self.planner, pack_pose(self.world, self.episode.pose)
-            # the planner thinks on copies: input may change the live belief while it plans
-            belief, lookalikes = copy.deepcopy(self.belief), copy.deepcopy(self.episode.lookalikes)
-            loop = asyncio.get_running_loop()
-            action = await loop.run_in_executor(self._plan_pool, planner.plan, belief, pose, lookalikes)
-            self.plan_stats = planner.stats
+            ep = self.episode
+            _, ep.state = await self._agents.call(ep.agent, observe)
+            ep.human = human(ep.human)
+            await self._publish(Event("input", payload))
+
+    async def _step(self, from_loop: bool) -> None:
+        async with self._act_lock:
+            ep = self._live()
+            pose = pack_pose(self.world, ep.pose)
+            action, ep.state = await self._agents.call(ep.agent, lambda a: a.plan(pose))
             if from_loop and not self._running.is_set():
                 return  # paused or STOPped while it planned: the plan is dropped, nothing moves
-            await self._act(action, planner)
+            await self._act(ep, action)
 
-    async def _act(self, action: Action, planner: Planner) -> None:
-        ep, robot = self.episode, self._robot()
-        ep.step += 1
-        ep.action = action.name
-        self._record(
-            "action",
-            {
-                "action": action.name,
-                "pose": [ep.pose.x, ep.pose.y, ep.pose.heading],
-                "solver": self.settings.solver,
-                "plan": _plan_json(self.plan_stats),
-            },
-        )
-        current = planner is self.planner  # a live change may have replaced it while it planned
-        if action.is_move:
-            result = await asyncio.to_thread(robot.execute, action)
-            after = result.pose if result.pose is not None else await asyncio.to_thread(robot.pose)
-            ep.pose = after.grid
-            if not result.ok:
-                ep.error = f"{action.name} did not complete: {result.reason}"
+    async def _act(self, ep: Episode, action: Action) -> None:
+        """Carry out `action` (the act lock held) and publish the step."""
+        async with self._acting:
+            before = action_event(ep, action, self.settings.solver)
+            events, ok = await act(ep, action, self.world, self._robot, self._agents)
+            if not ok:
                 self._halt()
-                await self._rebuild()
-            elif current:
-                planner.update(action, None, self.belief)
-        elif action == Action.LOOK:
-            await self._look(planner if current else None)
-        else:
-            self._find()
-            if current:
-                planner.update(action, None, self.belief)
-        self._publish()
+            if ep.status == "done" and not self.settings.continuous:
+                self._running.clear()
+            await self._publish(before, *events)
 
-    async def _look(self, planner: Planner | None) -> None:
-        ep = self.episode
-        look = await asyncio.to_thread(self._robot().look)
-        pose = pack_pose(self.world, ep.pose)
-        cells_by_id = {o.id: o.cell for o in self.world.objects}
-        ep.detections = [
-            {
-                "object_id": d.object_id,
-                "label": d.label,
-                "bbox": list(d.bbox),
-                "score": d.score,
-                "cell": cells_by_id.get(d.object_id or ""),
-            }
-            for d in look.detections
-        ]
-        sought = self._sought()
-        for d in ep.detections:
-            d["sought"] = d["cell"] is not None and d["object_id"] in sought
-        cells = {self.world.cell_index(*d["cell"]) for d in ep.detections if d["sought"]}
-        observation = VisionObservation(pose, frozenset(cells))
-        loglik = self.model.sensor.loglik(observation, ep.lookalikes)
-        ep.look = look
-        ep.evidence["vision"] = loglik + ep.evidence.get("vision", 0.0)
-        self.belief.update(Action.LOOK, fuse(self.config.fusion, vision=loglik))
-        if planner is not None:
-            planner.update(Action.LOOK, observation, self.belief)
-        self._record(
-            "observation",
-            {"modality": "vision", "detected_cells": sorted(cells), "detections": ep.detections},
-        )
+    # --- episodes and the robot ------------------------------------------------------------
+    async def _connect(self, world: World) -> None:
+        """A new robot for `world`, which becomes the session's."""
+        if world is not self.world:
+            self.world, self.model = world, PlanningModel.build(world, self.config)
+        await self._robot.connect(world)
 
-    def _sought(self) -> set[str]:
-        """The objects a LOOK's detector fires on (`World.detectable`), as in `legs_core.sim.episode`:
-        the look-alikes of what the words describe best; any object before words."""
-        grounding = self.episode.grounding
-        return {o.id for o in self.world.detectable(grounding.kappa if grounding else None)}
+    async def _new_episode(
+        self, human: HumanInput, evidence: dict[str, np.ndarray], status: str = "paused"
+    ) -> Episode:
+        """A complete episode: its recording, its agent (with `evidence` observed), the robot's pose."""
+        pose = await self._robot.pose()
+        scene, config = scene_json(self.world, True), self.config.to_dict()
+        recording = await self._recorder.start(scene, config, self.robot_kind)
+        s = self.settings
+        agent, state = await self._agents.build(self.model, s.belief, s.solver, self._rng, evidence)
+        return Episode(recording, agent, state, pose, human, status=status)  # type: ignore[arg-type]
 
-    def _find(self) -> None:
-        ep, world = self.episode, self.world
-        named = self.model.find_target(self.belief.probabilities(), pack_pose(world, ep.pose))
-        obj = world.object_at(*world.cell_xy(named)) if named >= 0 else None
-        success = None if world.target_cell is None else named == world.target_cell
-        ep.found = {"cell": named, "object_id": obj.id if obj else None, "success": success}
-        ep.status = "done"
-        if not self.settings.continuous:
-            self._running.clear()
+    async def _swap(self, new: Episode, *events: Event) -> None:
+        """Swap in `new` (built completely) and publish it; the old episode's recording ends."""
+        old, self._episode = self._episode, new
+        if old is not None:
+            await self._recorder.finish(old.recording)
+        await self._publish(*events)
 
-    async def _human_input(self, modality: str, loglik: np.ndarray, payload: dict[str, Any]) -> None:
-        ep = self.episode
-        ep.evidence[modality] = loglik + ep.evidence.get(modality, 0.0)
-        self.belief.update(Action.LOOK, fuse(self.config.fusion, **{modality: loglik}))
-        await self._new_planner()
-        self._record("input", {"modality": modality, **payload})
-        self._publish()
+    def _live(self) -> Episode:
+        if self.episode.status == "done":
+            raise SessionError("the episode has ended with FIND: reset to start a new one")
+        return self.episode
 
-    async def _rebuild(self) -> None:
-        """The belief from the evidence under the current weights, and a fresh planner."""
-        belief = make_belief(self.settings.belief, self.world, self.config, self._rng)
-        if self.episode.evidence:
-            belief.update(Action.LOOK, fuse(self.config.fusion, **self.episode.evidence))
-        self.belief = belief
-        await self._new_planner()
+    def _halt(self) -> None:
+        self._running.clear()
+        if self._episode is not None and self._episode.status == "running":
+            self._episode.status = "paused"
 
-    async def _new_planner(self) -> None:
-        """A planner without a tree: its old tree was grown for a belief that has changed."""
-        loop = asyncio.get_running_loop()
-        self.planner = await loop.run_in_executor(
-            self._plan_pool, make_planner, self.settings.solver, self.model
-        )
+    def _background(self, error: str) -> None:
+        task = asyncio.create_task(self._fail(error))
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
 
-    async def _new_episode(self, world: World, new_robot: bool) -> None:
-        if new_robot:
-            if self.robot is not None:
-                await asyncio.to_thread(self.robot.close)
-            if world is not self.world:
-                self.world, self.model = world, PlanningModel.build(world, self.config)
-            robot = self._robot_factory(world)
-            await asyncio.to_thread(robot.connect)
-            robot.add_listener(self._on_robot_state)
-            self.robot = robot
-        pose = (await asyncio.to_thread(self._robot().pose)).grid
-        recording = await asyncio.get_running_loop().run_in_executor(
-            self._record_pool,
-            self.recorder.start,
-            _scene_json(self.world, True),
-            self.config.to_dict(),
-            self.robot_kind,
-        )
-        self.episode = Episode(
-            recording=recording, pose=pose, lookalikes=LookalikeMap(self.world, self.config.vision)
-        )
-        self.plan_stats = PlanStats()
-        await self._rebuild()
-        self._publish()
-
-    def _on_robot_state(self, state: BridgeState, reason: str | None) -> None:
-        """From a bridge thread: a robot that paused (STOP, watchdog, fault) pauses the loop."""
-        if state is BridgeState.PAUSED and self._loop is not None:
-            self._loop.call_soon_threadsafe(self._robot_paused, reason)
-
-    def _robot_paused(self, reason: str | None) -> None:
+    # --- publishing ------------------------------------------------------------------------
+    async def _fail(self, error: str) -> None:
         self._halt()
-        self.episode.error = f"robot paused: {reason}"
+        self.episode.error = error
+        try:
+            await self._publish()
+        except Exception:  # the recording itself failed: the log is all that is left
+            _LOG.exception("publishing %r failed", error)
 
     async def _control(self, name: str, payload: dict[str, Any] | None = None) -> None:
-        self._record("control", {"control": name, **(payload or {})})
-        self._publish()
+        await self._publish(Event("control", {"control": name, **(payload or {})}))
 
-    def _publish(self) -> None:
-        frame = self.frame()
-        ep = self.episode
-        target = frame.data.get("target_belief")
-        if self.world.target_cell is not None:
-            target = float(self.belief.probabilities().flat[self.world.target_cell])
-        if not ep.history or ep.history[-1][0] != ep.step:
-            ep.history.append((ep.step, frame.data["entropy"], frame.data["max_belief"], target))
+    async def _publish(self, *events: Event) -> None:
+        """Build the frame now, commit it with `events` (and the end of the recording at FIND),
+        then hand it to every listener."""
+        ep, world = self.episode, self.world
+        fan = self.model.sensor.fan(pack_pose(world, ep.pose))[0]
+        published = ep.publish(world, fan, self.config.vision, self.settings)
+        rows = [*events, Event("frame", published.text)]
+        await self._recorder.commit(ep.recording, ep.step, rows, ep.status == "done")
+        self._latest = published
         for listener in self._listeners:
-            listener(frame)
-        self._record("frame", frame.text)
-
-    def _record(self, kind: str, payload: dict[str, Any] | str) -> None:
-        """Queue one event for the recorder's thread: written in order within milliseconds, without
-        the loop waiting on the disk (a crash loses at most the events of the step in flight)."""
-        future = self._record_pool.submit(
-            self.recorder.append, self.episode.recording, self.episode.step, kind, payload
-        )
-        future.add_done_callback(_log_failure)
-
-
-def _log_failure(future: Future[None]) -> None:
-    if future.exception() is not None:
-        _LOG.error("recording an event failed: %s", future.exception())
-
-
-def cone_json(cone: GestureCone) -> dict[str, Any]:
-    return {
-        "apex": [round(float(v), 4) for v in cone.apex],
-        "axis": [round(float(v), 4) for v in cone.axis],
-        "sigma_deg": round(float(np.degrees(cone.sigma)), 3),
-    }
-
-
-def _check_choice(name: str, value: str, allowed: Any) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name}: {value!r} is not one of {list(allowed)}")
-
-
-def _plan_json(stats: PlanStats) -> dict[str, Any]:
-    return {
-        "simulations": stats.simulations,
-        "depth": stats.depth,
-        "seconds": round(stats.seconds, 5),
-        "values": {k: round(v, 2) for k, v in stats.action_values.items()},
-    }
-
-
-def _scene_json(world: World, reveal: bool) -> dict[str, Any]:
-    """The scene for viewers; the true target only when revealed."""
-    data = world.to_dict()
-    if not reveal:
-        data.pop("target", None)
-    data["descriptions"] = {o.id: o.description for o in world.objects}
-    return data
+            listener(published)

@@ -1,9 +1,10 @@
 """Frames and their fan-out: one encoded frame, many subscribers, stale frames dropped per client.
 
-A frame (DESIGN.md, "How data flows") is encoded to compact JSON once, when it is published, and
-the same text goes to every websocket viewer. Each subscriber has a small queue; when it is full
-the oldest frame is dropped, so that a slow viewer sees fewer, newer frames and never slows the
-loop; and frames go out at most MAX_FRAMES_PER_S times a second (the newest one then).
+A frame (`server.frame.Frame`, docs/architecture.md "The frame") is encoded to compact JSON once,
+when it is published (`server.frame.Published`), and the same text goes to every websocket
+viewer. Each subscriber has a small queue; when it is full the oldest frame is dropped, so that a
+slow viewer sees fewer, newer frames and never slows the loop; and frames go out at most
+MAX_FRAMES_PER_S times a second (the newest one then).
 Per-cell maps travel quantised: uint8 0..255 of value / max, base64-encoded, row-major.
 """
 
@@ -11,13 +12,14 @@ from __future__ import annotations
 
 import asyncio
 import base64
-import json
 import time
 from collections import deque
-from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .frame import Published
 
 MAX_FRAMES_PER_S = 20.0  # per viewer: more than a person can follow; bounds the cost of many viewers
 
@@ -43,27 +45,15 @@ def likelihood_layer(loglik: np.ndarray | None) -> np.ndarray | None:
     return np.exp(finite - finite.max())
 
 
-@dataclass
-class Frame:
-    """One published frame: its fields and the JSON text every viewer receives."""
-
-    data: dict[str, Any]
-    text: str = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.data.setdefault("t", time.time())
-        self.text = json.dumps(self.data, separators=(",", ":"))
-
-
 class Subscription:
     """One viewer's waiting frames; `put` drops the oldest when `maxsize` are already waiting."""
 
     def __init__(self, maxsize: int) -> None:
-        self._frames: deque[Frame] = deque(maxlen=maxsize)
+        self._frames: deque[Published] = deque(maxlen=maxsize)
         self._ready = asyncio.Event()
         self.dropped = 0
 
-    def put(self, frame: Frame) -> None:
+    def put(self, frame: Published) -> None:
         if len(self._frames) == self._frames.maxlen:
             self.dropped += 1
         self._frames.append(frame)
@@ -73,7 +63,7 @@ class Subscription:
         """Until a frame is waiting."""
         await self._ready.wait()
 
-    async def get(self) -> Frame:
+    async def get(self) -> Published:
         """The oldest waiting frame."""
         await self._ready.wait()
         frame = self._frames.popleft()
@@ -81,7 +71,7 @@ class Subscription:
             self._ready.clear()
         return frame
 
-    def take_newest(self) -> Frame:
+    def take_newest(self) -> Published:
         """The newest waiting frame; the older ones are dropped. Call after `wait`."""
         frame = self._frames.pop()
         self.dropped += len(self._frames)
@@ -100,7 +90,7 @@ class Hub:
         self._subscribers: set[Subscription] = set()
         self._sent_at = -float("inf")
         self._flush: asyncio.TimerHandle | None = None
-        self.latest: Frame | None = None
+        self.latest: Published | None = None
 
     def subscribe(self) -> Subscription:
         sub = Subscription(self._queue_size)
@@ -116,7 +106,7 @@ class Hub:
     def viewers(self) -> int:
         return len(self._subscribers)
 
-    def publish(self, frame: Frame) -> None:
+    def publish(self, frame: Published) -> None:
         """Hand `frame` to every subscriber, now or when the rate allows; on the event loop thread."""
         self.latest = frame
         wait = self._period - (time.monotonic() - self._sent_at)

@@ -68,7 +68,7 @@ def test_heatmap_image_rows_are_map_rows():
     world = load_scene("kitchen")
     values = np.zeros(world.shape)
     values[0, 1] = 1.0  # cell (x=1, y=0): bottom row of the map, second column
-    image = layer_image({"layer": "belief", "belief": quantise(values)[0], "layers": {}}, world)
+    image = layer_image(quantise(values)[0], world)
     hot = np.argwhere(image.sum(axis=2) == image.sum(axis=2).max())
     rows, cols = hot[:, 0] // PIXELS_PER_CELL, hot[:, 1] // PIXELS_PER_CELL
     # viser lays image row 0 along the -y edge of the image plane (seen in the browser test's screenshot)

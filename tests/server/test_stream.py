@@ -6,9 +6,10 @@ import asyncio
 import json
 
 import numpy as np
+from frame_support import published_at
 from server_support import AUTH
 
-from server.stream import Frame, Hub, dequantise, quantise
+from server.stream import Hub, dequantise, quantise
 
 
 def _belief(frame: dict) -> np.ndarray:
@@ -65,9 +66,9 @@ def test_a_slow_subscriber_keeps_only_the_newest_frames():
         slow, fast = hub.subscribe(), hub.subscribe()
         seen_fast = []
         for step in range(10):
-            hub.publish(Frame({"step": step}))
-            seen_fast.append((await fast.get()).data["step"])
-        slow_seen = [(await slow.get()).data["step"], (await slow.get()).data["step"]]
+            hub.publish(published_at(step))
+            seen_fast.append((await fast.get()).frame.step)
+        slow_seen = [(await slow.get()).frame.step, (await slow.get()).frame.step]
         return slow_seen, slow.dropped, seen_fast
 
     slow_seen, dropped, fast_seen = asyncio.run(scenario())
@@ -80,9 +81,9 @@ def test_take_newest_drops_what_waited_before_it():
         hub = Hub(queue_size=3, max_rate_hz=None)
         sub = hub.subscribe()
         for step in range(5):
-            hub.publish(Frame({"step": step}))
+            hub.publish(published_at(step))
         await sub.wait()
-        return sub.take_newest().data["step"], sub.dropped
+        return sub.take_newest().frame.step, sub.dropped
 
     assert asyncio.run(scenario()) == (4, 4)
 
@@ -91,10 +92,11 @@ def test_the_hub_paces_frames_and_sends_the_newest_when_the_interval_allows():
     async def scenario() -> list[int]:
         hub = Hub(queue_size=4, max_rate_hz=20.0)
         sub = hub.subscribe()
-        for step in range(10):  # a burst far above 20 frames/s
-            hub.publish(Frame({"step": step}))
-        got = [(await sub.get()).data["step"]]
-        got.append((await asyncio.wait_for(sub.get(), timeout=0.2)).data["step"])  # within 1/20 s
+        frames = [published_at(step) for step in range(10)]
+        for frame in frames:  # a burst far above 20 frames/s
+            hub.publish(frame)
+        got = [(await sub.get()).frame.step]
+        got.append((await asyncio.wait_for(sub.get(), timeout=0.2)).frame.step)  # within 1/20 s
         return got
 
     assert asyncio.run(scenario()) == [0, 9]
