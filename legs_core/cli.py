@@ -14,7 +14,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pomdp_py's MOS impor
 
 
 def _bench(argv: list[str]) -> int:
-    names = ("speed", "solvers", "modality", "entropy", "particles", "perception")
+    names = ("speed", "solvers", "modality", "entropy", "ablation", "sensitivity", "particles", "perception")
     if not argv or argv[0] not in names:
         print(f"usage: legs bench {{{','.join(names)}}} [options]", file=sys.stderr)
         return 2

@@ -107,6 +107,7 @@ class PlannerConfig:
     exhausted_mass: float = 0.05  # PO-UCT/POMCP name the likeliest cell once unlooked cells hold less
     candidate_belief: float = 0.05  # PO-UCT/POMCP FIND only once no unlooked cell holds this much
     confirm_object: float = 0.999  # PO-UCT/POMCP FIND a cell only once it holds an object this surely
+    negative_to_heuristic: bool = True  # PO-UCT/POMCP follow the heuristic when the search sees only costs
     leaf_value: bool = False  # value states cut off by the horizon by their distance to the target
     max_nodes: int = 400_000
     heuristic_find_threshold: float = 0.5  # belief heuristic: find when the best cell in view has this

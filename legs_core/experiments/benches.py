@@ -4,6 +4,7 @@ entropy ablation, rerun with our engine and reported beside the paper's numbers.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -406,6 +407,15 @@ def entropy_ablation(run: Run) -> tuple[str, list[dict[str, Any]]]:
 
 
 BENCHES = {"solvers": (solvers, 100, 10), "modality": (modality, 10, 2), "entropy": (entropy_ablation, 20, 3)}
+SEED_GROUPS = {"solvers": ["belief", "solver"], "modality": ["condition"]}  # reported per seed
+
+
+def _bench(name: str) -> tuple[Callable[[Run], tuple[str, list[dict[str, Any]]]], int, int]:
+    if name in BENCHES:
+        return BENCHES[name]
+    from . import sweeps
+
+    return sweeps.BENCHES[name]
 
 
 def _paired(
@@ -568,7 +578,7 @@ def _figure_entropy(out: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def main(name: str, argv: list[str]) -> int:
-    bench, default_trials, quick_trials = BENCHES[name]
+    bench, default_trials, quick_trials = _bench(name)
     parser = argparse.ArgumentParser(prog=f"legs bench {name}", description=(bench.__doc__ or "").strip())
     parser.add_argument(
         "--trials", type=int, default=None, help=f"trials per configuration ({default_trials})"
@@ -581,6 +591,8 @@ def main(name: str, argv: list[str]) -> int:
     parser.add_argument("--scene", default=None, help="sweep this scene file or shipped scene instead")
     parser.add_argument("--config", default=None, help="a YAML file of config overrides")
     parser.add_argument("--out", default="results", help="folder for the results/<name>-<timestamp> folder")
+    if name in SEED_GROUPS:
+        parser.add_argument("--seeds", type=int, default=1, help="rerun at seeds seed+1.. and report each")
     if name == "solvers":
         _reference_options(parser)
     args = parser.parse_args(argv)
@@ -598,10 +610,43 @@ def main(name: str, argv: list[str]) -> int:
     if getattr(args, "reference", None):
         bench = partial(solvers_reference, step_time_s=args.ref_step_time)
     text, rows = bench(run)
+    if getattr(args, "seeds", 1) > 1:
+        text, rows = _other_seeds(bench, run, args.seeds, SEED_GROUPS[name], text, rows)
     report.write_results(out, text, rows, config.to_dict())
     print(text.split("## The paper's claims")[0])
     print(f"results in {out}", file=sys.stderr)
     return 0
+
+
+def _other_seeds(
+    bench: Callable[[Run], tuple[str, list[dict[str, Any]]]],
+    run: Run,
+    seeds: int,
+    keys: list[str],
+    text: str,
+    rows: list[dict[str, Any]],
+) -> tuple[str, list[dict[str, Any]]]:
+    """The bench again at seeds seed+1 .. seed+seeds-1 (new scenes, humans and noise), and a table
+    of success per seed beside the first seed's report."""
+    every = [{**r, "run_seed": run.seed} for r in rows]
+    for k in range(1, seeds):
+        again = dataclasses.replace(run, seed=run.seed + k, out=run.out / f"seed-{run.seed + k}")
+        again.out.mkdir(parents=True, exist_ok=True)
+        every += [{**r, "run_seed": again.seed} for r in bench(again)[1]]
+    groups = report.group_rows(every, [*keys, "run_seed"])
+    names = list(dict.fromkeys(tuple(str(r[k]) for k in keys) for r in rows))
+    body = [
+        [
+            " ".join(g),
+            *(
+                f"{report.estimate([r['success'] for r in groups[(*g, str(run.seed + k))]]).mean:.3f}"
+                for k in range(seeds)
+            ),
+        ]
+        for g in names
+    ]
+    table = report.markdown_table(["Configuration", *(f"seed {run.seed + k}" for k in range(seeds))], body)
+    return text + f"\n\n## Success at {seeds} seeds ({run.trials} trials each)\n\n" + table + "\n", every
 
 
 def bench_config(overrides: str | None) -> LegsConfig:

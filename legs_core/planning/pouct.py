@@ -140,7 +140,7 @@ class TreeSearchPlanner:
         values = np.where(visits > 0, self._tree.q_v[self._root], -np.inf)
         best = Action(int(np.argmax(values)))
         guided = self._guide.plan(belief, pose, lookalikes)
-        if values[best] < 0 and guided != Action.FIND:
+        if self.cfg.negative_to_heuristic and values[best] < 0 and guided != Action.FIND:
             return guided
         check = self._check_before_find(best, probs, pose)
         if check is not None:
