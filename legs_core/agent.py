@@ -68,6 +68,8 @@ class SearchAgent:
         self._rng = rng if rng is not None else np.random.default_rng()
         self.belief: Belief = make_belief(belief, model.world, model.config, self._rng)
         self.planner: Planner | None = None if planner is None else make_planner(planner, model)
+        if getattr(self.planner, "owns_belief", False) and belief != "particles":
+            raise ValueError(f"{planner} keeps its belief as particles in its tree: use belief 'particles'")
         self.lookalikes = LookalikeMap(model.world, model.config.vision)
         self.evidence: dict[str, np.ndarray] = {}
         self._planned = False  # the planner has a tree grown for the belief as it was

@@ -20,8 +20,6 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 HEADING_VECTORS = ((1, 0), (0, 1), (-1, 0), (0, -1))
-# what an object may stand on, by the height of its base above the floor in metres
-PLACES = (("floor", 0.0), ("chair", 0.45), ("table", 0.75), ("counter", 0.9), ("shelf", 1.6))
 
 
 class SceneError(ValueError):
@@ -56,10 +54,6 @@ class SceneObject:
         """The phrase a grounder compares an instruction with, e.g. 'red ceramic cup'."""
         return " ".join([*self.attributes.values(), self.category])
 
-    @property
-    def place(self) -> str:
-        """Where it stands, in words: the furniture nearest its height ('table')."""
-        return min(PLACES, key=lambda p: abs(p[1] - self.height))[0]
 
 
 @dataclass(frozen=True)
