@@ -1,4 +1,4 @@
-"""Perception: raw sensor data to LEGS observations (DESIGN.md, 'How data flows').
+"""Perception: raw sensor data to LEGS observations (docs/architecture.md, 'How data flows').
 
 - pose.py: MediaPipe skeletons -> the pointing arm, its four vectors and the gesture cone (Eq. 6).
 - grounding.py, regions.py: Set-of-Marks grounding -> kappa per mark and per map cell (Eq. 5).
