@@ -43,7 +43,8 @@ SENSITIVITY_ENVIRONMENT = "medium"
 def variants() -> dict[str, dict[str, Any]]:
     """Planner overrides per ablation row."""
     plain = {k: v for off in RULES_OFF.values() for k, v in off.items()} | UNIFORM_ROLLOUT
-    rows = {"full": {}} | {f"without {rule}": off for rule, off in RULES_OFF.items()}
+    rows: dict[str, dict[str, Any]] = {"full": {}}
+    rows |= {f"without {rule}": off for rule, off in RULES_OFF.items()}
     return rows | {"uniform rollout": UNIFORM_ROLLOUT, "plain PO-UCT": plain}
 
 
@@ -85,8 +86,8 @@ def sensitivity(run: Run) -> tuple[str, list[dict[str, Any]]]:
     """Table 4's multimodal, gesture and language success over pointing error x grounding accuracy."""
     env = ENVIRONMENTS[SENSITIVITY_ENVIRONMENT]
     make = _environments(run, {env.name: env})[run.scene.name if run.scene else env.name]
-    grid = [(p, a) for p in POINTING_DEG for a in ACCURACY]
-    cells = {
+    grid: list[tuple[float | None, float | None]] = [(p, a) for p in POINTING_DEG for a in ACCURACY]
+    cells: dict[str, list[tuple[float | None, float | None]]] = {
         "multimodal": grid,
         "gesture": [(p, None) for p in POINTING_DEG],
         "language": [(None, a) for a in ACCURACY],

@@ -27,9 +27,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..belief import Belief, ParticleBelief
+from ..config import PlannerConfig
 from ..domain import Action
 from ..observation import LookalikeMap, VisionObservation
 from . import _search
+from .base import PlanningModel
 from .pouct import TreeSearchPlanner
 
 TRIES_PER_PARTICLE = 100
@@ -39,8 +41,8 @@ class POMCP(TreeSearchPlanner):
     keep_particles = True
     owns_belief = True  # SearchAgent: a LOOK's belief update is `update_belief`
 
-    def __init__(self, *args: object, particles_per_node: int = 64, **kwargs: object) -> None:
-        super().__init__(*args, particles_per_node=particles_per_node, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, model: PlanningModel, cfg: PlannerConfig | None = None, particles_per_node: int = 64):
+        super().__init__(model, cfg, particles_per_node)
         self.deprivations = 0
         self._look: tuple[int, int] | None = None  # (previous root, tree observation) of the last LOOK
 
