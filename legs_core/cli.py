@@ -10,7 +10,14 @@ from collections.abc import Callable
 
 from .world import SceneError, example_scenes, load_scene
 
-os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pomdp_py's MOS imports pygame
+# quiet native libraries before anything imports them: pomdp_py's MOS imports pygame; gRPC (the
+# Spot SDK) and absl/glog (MediaPipe) print INFO lines otherwise; their errors still show
+for _name, _value in {
+    "PYGAME_HIDE_SUPPORT_PROMPT": "1",
+    "GRPC_VERBOSITY": "ERROR",
+    "GLOG_minloglevel": "2",
+}.items():
+    os.environ.setdefault(_name, _value)
 
 
 def _bench(argv: list[str]) -> int:

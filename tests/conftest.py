@@ -1,10 +1,16 @@
 import json
+import os
 import threading
 from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import numpy as np
 import pytest
+
+# gRPC (the Spot SDK) and absl/glog (MediaPipe) log INFO lines to stderr unless told before they load;
+# warnings and errors still show
+os.environ.setdefault("GRPC_VERBOSITY", "ERROR")
+os.environ.setdefault("GLOG_minloglevel", "2")
 
 from legs_core.config import LegsConfig
 from legs_core.world import World
