@@ -27,9 +27,12 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -m slow
 
+# the same checks as .pre-commit-config.yaml, over all three packages and the tests
 lint: setup
-	$(VENV)/bin/ruff check legs_core tests
-	$(VENV)/bin/mypy legs_core
+	$(VENV)/bin/ruff check legs_core server robot_bridge tests
+	$(VENV)/bin/ruff format --check legs_core server robot_bridge tests
+	$(VENV)/bin/codespell legs_core server robot_bridge tests frontend docs README.md
+	$(VENV)/bin/mypy legs_core server robot_bridge
 
 bench: setup
 	$(VENV)/bin/legs bench speed
