@@ -17,6 +17,7 @@ exists once (docs/architecture.md, "The agent"):
 - `plan(pose)`: the planner's next action; `stats` says what the search did;
 - `update(action, observation)`: tell the planner what happened (tree reuse, memory);
 - `find(pose)`: the cell a FIND names;
+- `replace_human(...)`: a new instruction in place of the last; `forget_plan()`: drop the tree;
 - `reconfigure(...)`: new weights or budgets (a new model), another belief or planner: the belief
   is rebuilt from the evidence under the new weights and the planner starts without a tree;
 - `snapshot()`: a frozen, typed `AgentState` for viewers and recordings.
@@ -92,6 +93,22 @@ class SearchAgent:
             return
         self._apply(logliks)
         if self._planned:
+            self._new_planner()
+
+    def replace_human(self, **logliks: np.ndarray) -> None:
+        """Pointing and / or words that replace what the person showed or said before (a new
+        instruction, not a second one): each given modality's evidence becomes `loglik`, and the
+        belief is rebuilt from the evidence (as `reconfigure`); the planner starts without a tree."""
+        unknown = set(logliks) - {"gesture", "language"}
+        if unknown:
+            raise ValueError(f"unknown human modality {sorted(unknown)}; expected gesture or language")
+        self.evidence.update(logliks)
+        self.reconfigure()
+
+    def forget_plan(self) -> None:
+        """Drop the planner's tree (its world moved on without it, e.g. a move that did not
+        complete); the belief is left as it is."""
+        if self.planner_name is not None:
             self._new_planner()
 
     def observe_look(

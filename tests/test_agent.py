@@ -78,3 +78,18 @@ def test_kappa_reaches_the_belief_once_per_detected_cell() -> None:
         lang.eps_minus + (lang.eps_plus - lang.eps_minus) * lang.unseen_kappa
     )
     assert once.flat[cell] == pytest.approx(expected) and np.count_nonzero(once) == 1
+
+
+def test_a_new_instruction_replaces_the_last_and_an_added_one_stacks() -> None:
+    world = small_world()
+    model = PlanningModel.build(world.static_view(), SMALL)
+    words = np.zeros(world.shape)
+    words[2, 4] = 1.0
+    stacked, replaced = SearchAgent(model, planner=None), SearchAgent(model, planner=None)
+    for _ in range(5):
+        stacked.observe_human(language=words)
+        replaced.replace_human(language=words)
+    once = SearchAgent(model, planner=None)
+    once.observe_human(language=words)
+    assert replaced.snapshot().probabilities == pytest.approx(once.snapshot().probabilities)
+    assert stacked.snapshot().max_belief > replaced.snapshot().max_belief
