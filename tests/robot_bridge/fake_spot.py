@@ -144,6 +144,7 @@ class FakeSpot:
         self.port = 0
         self.commands: list[Command] = []
         self.calls: list[str] = []
+        self.client_calls: list[tuple[str, str]] = []  # (client name, method)
         self.max_horizon = 0.0  # the largest end_time - receive time seen, robot clock
         self.lock = threading.RLock()
         self.odom_T_body = SE2(10.0, 5.0, 0.3)
@@ -295,6 +296,12 @@ class FakeSpot:
         self.odom_T_body = SE2(pose.x + frac * dx, pose.y + frac * dy, pose.yaw + turn)
         motion.at_goal = frac >= 1.0 and abs(turn) >= abs(dyaw)
 
+    def powered(self) -> bool:
+        """Whether the motors are on now (an estop that timed out has cut them)."""
+        with self.lock:
+            self.advance()
+            return self.motors_on
+
     def pose(self) -> SE2:
         """odom_T_body now."""
         with self.lock:
@@ -320,9 +327,15 @@ class FakeSpot:
         result.owner.CopyFrom(self.lease_owner)
         return result
 
-    def gate(self, method: str, context: grpc.ServicerContext) -> None:
-        """Runs before every call: checks the token and applies stalls."""
+    def calls_from(self, client: str) -> list[str]:
+        """The methods a client (by the prefix of its SDK client name, e.g. 'legs') called, in order."""
+        return [method for name, method in self.client_calls if name.startswith(client)]
+
+    def gate(self, method: str, request: Message, context: grpc.ServicerContext) -> None:
+        """Runs before every call: records it, checks the token and applies stalls."""
         self.calls.append(method)
+        header = getattr(request, "header", None)
+        self.client_calls.append((header.client_name if header else "", method))
         if method not in UNAUTHENTICATED_METHODS:
             metadata = dict(context.invocation_metadata())
             if metadata.get("authorization") != f"Bearer {self.token}":
@@ -351,7 +364,7 @@ class _Gate(grpc.ServerInterceptor):
         method, inner = handler_call_details.method.rsplit("/", 1)[-1], handler.unary_unary
 
         def behaviour(request: Message, context: grpc.ServicerContext) -> Message:
-            self.fake.gate(method, context)
+            self.fake.gate(method, request, context)
             return inner(request, context)
 
         return grpc.unary_unary_rpc_method_handler(
