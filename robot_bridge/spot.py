@@ -541,7 +541,8 @@ class SpotRobot(SupervisedRobot):
         link = SpotLink(self.settings)
         try:
             link.open()
-            body = self._body_of(link.robot_state())
+            state = link.robot_state()
+            body = self._body_of(state)
         except RobotError as exc:
             link.abandon(return_lease=True, deregister_estop=True)
             self._auto_recover = isinstance(exc, RobotDisconnected)
@@ -557,6 +558,7 @@ class SpotRobot(SupervisedRobot):
             return why
         if old_map_pose is not None:  # odometry started again: the body stands where it stood
             self._map_T_odom = old_map_pose * body.inverse()
+        self._last_state, self._last_state_at, self._last_body = state, time.time(), body
         self._connected, self._recovery_fault = True, None
         news = (
             f"{why}: LEGS logged in again and holds the lease (estop: {link.estop_note}); "
