@@ -9,5 +9,13 @@ objects:
   - {id: cup_floor, cell: [7, 2], category: cup, attributes: {color: red}, height: 0.0}
   - {id: bottle, cell: [6, 7], category: bottle, attributes: {color: green}, height: 0.9}
   - {id: book, cell: [1, 1], category: book, attributes: {color: blue}, height: 0.45}
+# what the robot knows besides the walls: furniture (objects stand on its top) and features that
+# place words name ("the cup by the window")
+landmarks:
+  - {name: counter, cells: [[8, 8], [7, 8], [6, 7]], height: 0.9}
+  - {name: table, cells: [[2, 5], [3, 5]], height: 0.75}
+  - {name: chair, cells: [[1, 1]], height: 0.45}
+  - {name: window, cells: [[9, 8]]}
+  - {name: door, cells: [[0, 0]]}
 robot: {x: 0, y: 0, heading: 0}
 target: cup_window

@@ -9,5 +9,14 @@ objects:
   - {id: sign, cell: [0, 10], category: sign, attributes: {color: yellow}, height: 1.6}
   - {id: plant, cell: [14, 17], category: plant, attributes: {color: green}, height: 0.0}
   - {id: laptop, cell: [10, 11], category: laptop, attributes: {color: black}, height: 0.75}
+# what the robot knows besides the walls: furniture (objects stand on its top) and features that
+# place words name ("the mug by the window")
+landmarks:
+  - {name: desk, cells: [[6, 6], [7, 6]], height: 0.75}
+  - {name: counter, cells: [[17, 3], [18, 3]], height: 0.9}
+  - {name: shelf, cells: [[0, 10]], height: 1.6}
+  - {name: table, cells: [[10, 11], [11, 11]], height: 0.75}
+  - {name: window, cells: [[19, 3]]}
+  - {name: door, cells: [[0, 0]]}
 robot: {x: 1, y: 1, heading: 0}
 target: mug_kitchen
