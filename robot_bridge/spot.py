@@ -502,10 +502,15 @@ class SpotRobot(SupervisedRobot):
             owner = link.lease_owner()
         except RobotError as exc:
             return f"lease lost ({exc})"
-        holder = owner_name(owner) if owner.client_name else "nobody (it timed out)"
-        self._recovery_fault = (
-            f"lease lost: the robot's lease is held by {holder}; release it there, then press Resume"
-        )
+        if owner is not None and not owner.client_name:
+            self._recovery_fault = (
+                "lease lost: nobody holds it now (ours timed out): press Resume to take it again"
+            )
+        else:
+            holder = owner_name(owner) if owner is not None else "another client"
+            self._recovery_fault = (
+                f"lease lost: {holder} holds the robot's lease; release it there, then press Resume"
+            )
         return self._recovery_fault
 
     def _recover(self, why: str) -> str | None:
@@ -518,11 +523,11 @@ class SpotRobot(SupervisedRobot):
         try:
             if link is not None:
                 link.authenticate()
-                if not link.robot_restarted():
+                if not (link.robot_restarted() or link.estop_lost()):
                     self._recovery_fault = None
                     _LOG.info("Spot token renewed with a fresh login")
                     return None
-            return self._rebuild(f"{why}; the robot restarted" if link is not None else why)
+            return self._rebuild("the robot restarted" if link is not None else why)
         except RobotError as exc:  # retried while the robot does not answer; else the operator's fix
             self._auto_recover = isinstance(exc, RobotDisconnected)
             self._recovery_fault = f"{why}; logging in again failed: {exc}"

@@ -25,6 +25,7 @@ from bosdyn.client.exceptions import (
     TimedOutError,
     UnableToConnectToRobotError,
     UnauthenticatedError,
+    UnimplementedError,
 )
 from bosdyn.client.lease import Error as LeaseWalletError
 from bosdyn.client.lease import ResourceAlreadyClaimedError
@@ -39,6 +40,10 @@ MOTORS_OFF_FIX = "press Stand or Run to power the robot on"
 
 class TokenRejected(RobotDisconnected):
     """The robot no longer accepts our user token: it restarted, or the token expired."""
+
+
+class Unsupported(RobotError):
+    """The robot does not implement a call (an older robot, or one without the service)."""
 
 
 def owner_name(owner: lease_pb2.LeaseOwner) -> str:
@@ -68,6 +73,7 @@ _PLAIN: tuple[tuple[type[SdkError], type[RobotError], str], ...] = (
         TokenRejected,
         "the robot rejected our token (it restarted, or the token expired)",
     ),
+    (UnimplementedError, Unsupported, "the robot does not implement this call (UnimplementedError)"),
     (TimedOutError, RobotDisconnected, "robot not responding (no answer in time)"),
     (UnableToConnectToRobotError, RobotDisconnected, "robot not responding (cannot connect)"),
 )

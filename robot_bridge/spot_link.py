@@ -39,7 +39,7 @@ from bosdyn.client.robot_state import RobotStateClient
 from bosdyn.client.time_sync import TimeSyncError
 
 from .base import CertificateError, EstopTripped, LeaseLost, RobotDisconnected, RobotError
-from .spot_errors import diagnose_link, lease_held_message, sdk_errors
+from .spot_errors import Unsupported, diagnose_link, lease_held_message, sdk_errors
 from .spot_estop import EstopView, OwnEstop, read_estop
 
 if TYPE_CHECKING:
@@ -195,41 +195,50 @@ class SpotLink:
         except LeaseWalletError:
             return False
 
-    def _body_lease(self) -> lease_pb2.LeaseResource:
-        with sdk_errors("list leases"):
-            resources = self.client(LeaseClient).list_leases(timeout=self.settings.rpc_timeout)
+    def _body_lease(self) -> lease_pb2.LeaseResource | None:
+        """The robot's body lease resource, or None where the robot does not list its leases."""
+        try:
+            with sdk_errors("list leases"):
+                resources = self.client(LeaseClient).list_leases(timeout=self.settings.rpc_timeout)
+        except Unsupported:
+            return None
         return next((r for r in resources if r.resource == "body"), lease_pb2.LeaseResource(resource="body"))
 
-    def lease_owner(self) -> lease_pb2.LeaseOwner:
-        """Who holds the body lease on the robot now (empty: nobody)."""
-        return self._body_lease().lease_owner
+    def lease_owner(self) -> lease_pb2.LeaseOwner | None:
+        """Who holds the body lease on the robot now (empty: nobody; None: the robot does not say)."""
+        body = self._body_lease()
+        return body.lease_owner if body is not None else None
 
     def robot_restarted(self) -> bool:
         """Whether this is a new robot process: its body lease is of another epoch than ours (or,
-        where the robot does not list the lease, ours is no longer accepted)."""
+        where the robot does not list the lease's epoch, ours is no longer accepted)."""
         body = self._body_lease()
-        if body.lease.epoch and self.lease_epoch:
+        if body is not None and body.lease.epoch and self.lease_epoch:
             return body.lease.epoch != self.lease_epoch
         return not self.lease_still_valid()
+
+    def estop_lost(self) -> bool:
+        """Whether the robot no longer knows the estop endpoint we registered (a new process)."""
+        return self.estop is not None and not self.estop_view().own_registered
 
     def lease_still_valid(self) -> bool:
         """Ask the robot whether our lease is still the active one (a retain with a deadline)."""
         try:
             lease = self.robot.lease_wallet.get_lease()
-        except LeaseWalletError:
+            with sdk_errors("retain lease"):
+                self.client(LeaseClient).retain_lease(lease, timeout=self.settings.rpc_timeout)
+        except (LeaseWalletError, LeaseLost):  # not in our wallet, or the robot refused it
             return False
-        with sdk_errors("retain lease"):
-            result = self.client(LeaseClient).retain_lease(lease, timeout=self.settings.rpc_timeout)
-        return result.lease_use_result.status == lease_pb2.LeaseUseResult.STATUS_OK
+        return True
 
     def ensure_lease(self) -> None:
         """Acquire the lease again if we lost it and nobody holds it; else LeaseLost naming the holder."""
         if self.owns_lease() and self.lease_still_valid():
             return
         owner = self.lease_owner()
-        if owner.client_name:
+        if owner is not None and owner.client_name:
             raise LeaseLost(f"cannot resume: {lease_held_message(owner)}")
-        self.acquire_lease()
+        self.acquire_lease()  # a lease someone holds after all is refused here, naming them
 
     def power_on(self, state: robot_state_pb2.RobotState) -> None:
         """Power the motors on (we need the lease and a released estop). Bounded."""

@@ -161,6 +161,8 @@ class FakeSpot:
         self.estop = EstopSystem(self.robot_time)
         self._stalls: dict[str, list[float]] = {}
         self._frozen_until = 0.0
+        self.unimplemented: set[str] = set()  # methods this robot does not offer (UNIMPLEMENTED)
+        self.token_rejection = grpc.StatusCode.UNAUTHENTICATED  # CANCELLED: an HTTP 401 from a proxy
         self._thaw = threading.Event()  # set when the server stops: stalled calls end at once
         self._last_advance = self.robot_time()
         self._server: grpc.Server | None = None
@@ -336,10 +338,12 @@ class FakeSpot:
         self.calls.append(method)
         header = getattr(request, "header", None)
         self.client_calls.append((header.client_name if header else "", method))
+        if method in self.unimplemented:
+            context.abort(grpc.StatusCode.UNIMPLEMENTED, f"{method} is not implemented")
         if method not in UNAUTHENTICATED_METHODS:
             metadata = dict(context.invocation_metadata())
             if metadata.get("authorization") != f"Bearer {self.token}":
-                context.abort(grpc.StatusCode.UNAUTHENTICATED, "401 missing or wrong user token")
+                context.abort(self.token_rejection, "401 missing or wrong user token")
         with self.lock:
             delays = self._stalls.get(method)
             delay = max(delays.pop(0) if delays else 0.0, self._frozen_until - time.monotonic())

@@ -10,7 +10,7 @@ from fake_spot import wait_for
 
 from legs_core.domain import Action, transition
 from legs_core.world import Pose, load_scene
-from robot_bridge import BridgeState, Robot, RobotError, SafetySettings, SimRobot, SimSettings
+from robot_bridge import BridgeState, Outcome, Robot, RobotError, SafetySettings, SimRobot, SimSettings
 
 
 @pytest.fixture
@@ -43,7 +43,22 @@ def test_a_move_into_the_wall_is_blocked(kitchen):
     robot.connect()
     result = robot.execute(Action.FORWARD)
     assert result.ok and result.reason == "blocked" and robot.pose().grid == Pose(0, 0, 3)
+    assert result.outcome is Outcome.BLOCKED and not result.moved
     robot.close()
+
+
+def test_results_say_what_the_sim_robot_did(sim):
+    moved = sim.execute(Action.FORWARD)
+    assert (moved.outcome, moved.moved, moved.needs_recentre) == (Outcome.DONE, True, False)
+    looked = sim.execute(Action.LOOK)
+    assert looked.outcome is Outcome.DONE and not looked.moved
+    centred = sim.recenter()  # moves are atomic here: always on a centre
+    assert centred.ok and centred.action is None and not centred.moved
+    sim.stop()
+    refused = sim.execute(Action.FORWARD)
+    assert (refused.outcome, refused.ok, refused.moved) == (Outcome.REFUSED, False, False)
+    assert refused.reason == "paused: stopped by the operator"
+    assert sim.close().ok
 
 
 def test_look_renders_a_frame_whose_detections_project_into_their_boxes(kitchen):
@@ -90,6 +105,7 @@ def test_stop_goes_ahead_of_queued_commands_and_pauses(kitchen):
     assert time.monotonic() - started < 0.6  # nobody waited for the running 1 s move to finish
     assert [r.ok for r in results] == [False, False, False]
     assert results[0].reason == "stopped" and "stopped by the operator" in results[1].reason
+    assert [r.outcome for r in results] == [Outcome.INTERRUPTED, Outcome.REFUSED, Outcome.REFUSED]
     assert robot.pose().grid == kitchen.robot
     assert robot.state is BridgeState.PAUSED and states[-1] == (BridgeState.PAUSED, "stopped by the operator")
     assert not robot.execute(Action.FORWARD).ok  # paused: nothing moves until the operator resumes

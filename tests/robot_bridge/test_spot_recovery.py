@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 
+import grpc
 import pytest
 from fake_spot import wait_for
 from spot_support import fake_owner_is_us
@@ -41,6 +42,17 @@ def test_a_restarted_robot_is_brought_up_again_without_power_and_says_so(fake_sp
     after = fake_spot.pose()
     assert result.ok and result.pose is not None and result.pose.grid.x == before.grid.x + 1
     assert math.hypot(after.x - start.x, after.y - start.y) == pytest.approx(kitchen.cell_size, abs=0.01)
+
+
+def test_a_restart_is_recovered_where_leases_are_not_listed_and_tokens_fail_with_http_401(fake_spot, spot):
+    """Other robots (and proxies) differ: no ListLeases, a rejected token as CANCELLED '401'."""
+    fake_spot.unimplemented.add("ListLeases")
+    fake_spot.token_rejection = grpc.StatusCode.CANCELLED
+    fake_spot.restart()
+    assert _paused_with(spot, "the robot restarted")
+    assert spot.health().has_lease and fake_owner_is_us(fake_spot) and fake_spot.estop_endpoints() == ["legs"]
+    spot.resume()
+    assert spot.execute(Action.TURN_LEFT).ok
 
 
 def test_health_is_not_stale_while_the_restarted_robot_is_down(fake_spot, spot):
