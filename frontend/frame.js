@@ -17,7 +17,8 @@
  * @property {("running"|"paused"|"done")} status - running: the loop runs; paused; done: the episode ended with FIND.
  * @property {[number, number]} shape - The map's (H, W): rows, columns.
  * @property {[number, number, number]} pose - The robot's grid pose: x, y, heading in quarter turns from +x (0..3).
- * @property {?("FORWARD"|"BACKWARD"|"TURN_LEFT"|"TURN_RIGHT"|"LOOK"|"FIND")} action - The last action taken; null before the first.
+ * @property {?("FORWARD"|"BACKWARD"|"TURN_LEFT"|"TURN_RIGHT"|"LOOK"|"FIND"|"RECENTRE")} action - The last step's action; null before the first.
+ * @property {?FrameOutcome} outcome - What the robot did with the last primitive asked of it, when that was a move or a re-centring; null after a LOOK or FIND.
  * @property {string} belief - b(s_o) of Eq. 3 per cell, quantised with peak belief_peak.
  * @property {number} belief_peak - The belief's largest value: decoded value * peak = b.
  * @property {Object<string, string>} layers - Modality (vision, gesture, language) -> its evidence so far as a likelihood relative to its best cell, exp(ll - max), quantised with peak 1; only modalities seen.
@@ -84,6 +85,15 @@
  * @property {string} grounder - Which grounder scored the marks.
  * @property {?string} error - Why grounding the marks failed; null when it did not.
  * @property {Array<FrameMark>} marks - Every mark, in the order drawn.
+ */
+
+/**
+ * What the robot did with the last primitive it was asked to carry out.
+ * @typedef {Object} FrameOutcome
+ * @property {("FORWARD"|"BACKWARD"|"TURN_LEFT"|"TURN_RIGHT"|"LOOK"|"FIND"|"RECENTRE")} action - The primitive; RECENTRE: back to the nearest cell centre.
+ * @property {("done"|"blocked"|"refused"|"interrupted")} outcome - done; blocked (by the map: nothing sent, or on the way); refused (not attempted: paused, motors off, not connected); interrupted (ended short of its goal).
+ * @property {boolean} moved - Whether the body moved (a step counts only what the robot did).
+ * @property {string} reason - Why, in the robot's words; empty when it was done.
  */
 
 /**

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
 from legs_core.agent import AgentState, SearchAgent
 from legs_core.config import VisionConfig
-from legs_core.domain import Action
 from legs_core.observation import GestureCone
 from legs_core.world import Pose, World
 from robot_bridge import LookResult
@@ -26,6 +25,7 @@ from .frame import (
     FrameCone,
     FrameDetection,
     FrameFound,
+    FrameOutcome,
     FramePlan,
     HistoryPoint,
     Published,
@@ -57,6 +57,14 @@ class HumanInput:
         return HumanInput((*kept, text), grounding, self.cone)
 
 
+class Carried(NamedTuple):
+    """What a new episode takes over from the last one (continuous mode)."""
+
+    human: HumanInput
+    evidence: dict[str, np.ndarray]  # modality (gesture, language) -> summed log-likelihood map
+    events: tuple[Event, ...]
+
+
 @dataclass
 class Episode:
     """One search, from a reset to the next: mutated on the event loop, step by step."""
@@ -68,7 +76,8 @@ class Episode:
     human: HumanInput = field(default_factory=HumanInput)
     step: int = 0
     status: Status = "paused"
-    action: Action | None = None
+    action: str | None = None  # the last step's: an Action's name or RECENTRE
+    outcome: FrameOutcome | None = None  # what the robot did with the last primitive asked of it
     look: LookResult | None = None
     detections: tuple[FrameDetection, ...] = ()
     found: FrameFound | None = None
@@ -106,7 +115,8 @@ class Episode:
             status=self.status,
             shape=world.shape,
             pose=(self.pose.x, self.pose.y, self.pose.heading),
-            action=None if self.action is None else self.action.name,  # type: ignore[arg-type]
+            action=self.action,  # type: ignore[arg-type]
+            outcome=self.outcome,
             belief=belief,
             belief_peak=peak,
             layers=layers,
@@ -139,13 +149,13 @@ class Episode:
         earlier = self.history[:-1] if self.history and self.history[-1].step == self.step else self.history
         self.history = (*earlier, point)
 
-    def carried(self) -> tuple[dict[str, np.ndarray], tuple[Event, ...]]:
-        """What the next episode of a continuous search keeps (the person's evidence), and the
-        input event that records it (none when there is nothing to keep)."""
+    def carried(self) -> Carried:
+        """What the next episode of a continuous search keeps: the person's input and evidence, with
+        the input event that records it (none when there is no evidence to keep)."""
         kept = {m: self.state.evidence[m] for m in ("gesture", "language") if m in self.state.evidence}
         note = {"modality": "carried over", "from_recording": self.recording, "modalities": sorted(kept)}
         note["instruction"] = joined(self.human.instructions)
-        return kept, (Event("input", note),) if kept else ()
+        return Carried(self.human, kept, (Event("input", note),) if kept else ())
 
     def visible_history(self, reveal: bool) -> tuple[HistoryPoint, ...]:
         """The chart points; the target's belief only when revealed."""

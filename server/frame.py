@@ -25,7 +25,7 @@ from legs_core.config import VisionConfig
 from legs_core.observation import GestureCone
 from legs_core.planning import PlanStats
 from legs_core.world import World
-from robot_bridge import Detection, LookResult
+from robot_bridge import Detection, LookResult, PrimitiveResult
 
 from .grounding import Grounding, Mark
 
@@ -34,7 +34,7 @@ MATCHING_KAPPA_FRACTION = 0.5  # a mark "matches" the words at kappa >= this fra
 MAX_MATCHING_MARKS = 5  # and at most this many of them are shown
 
 Status = Literal["running", "paused", "done"]
-ActionName = Literal["FORWARD", "BACKWARD", "TURN_LEFT", "TURN_RIGHT", "LOOK", "FIND"]
+ActionName = Literal["FORWARD", "BACKWARD", "TURN_LEFT", "TURN_RIGHT", "LOOK", "FIND", "RECENTRE"]
 LayerName = Literal["belief", "vision", "gesture", "language"]
 
 
@@ -118,6 +118,23 @@ class FramePlan(_Model):
         )
 
 
+class FrameOutcome(_Model):
+    """What the robot did with the last primitive it was asked to carry out."""
+
+    action: ActionName = Field(description="The primitive; RECENTRE: back to the nearest cell centre.")
+    outcome: Literal["done", "blocked", "refused", "interrupted"] = Field(
+        description="done; blocked (by the map: nothing sent, or on the way); refused (not attempted: "
+        "paused, motors off, not connected); interrupted (ended short of its goal)."
+    )
+    moved: bool = Field(description="Whether the body moved (a step counts only what the robot did).")
+    reason: str = Field(description="Why, in the robot's words; empty when it was done.")
+
+    @classmethod
+    def of(cls, action: str, result: PrimitiveResult) -> FrameOutcome:
+        outcome = result.outcome.value
+        return cls(action=action, outcome=outcome, moved=result.moved, reason=result.reason)  # type: ignore[arg-type]
+
+
 class Frame(_Model):
     """One published moment of a session: the belief, the robot, the human input and the plan.
 
@@ -136,7 +153,11 @@ class Frame(_Model):
     pose: tuple[int, int, int] = Field(
         description="The robot's grid pose: x, y, heading in quarter turns from +x (0..3)."
     )
-    action: ActionName | None = Field(description="The last action taken; null before the first.")
+    action: ActionName | None = Field(description="The last step's action; null before the first.")
+    outcome: FrameOutcome | None = Field(
+        description="What the robot did with the last primitive asked of it, when that was a move or "
+        "a re-centring; null after a LOOK or FIND."
+    )
     belief: str = Field(description="b(s_o) of Eq. 3 per cell, quantised with peak belief_peak.")
     belief_peak: float = Field(ge=0, description="The belief's largest value: decoded value * peak = b.")
     layers: dict[str, str] = Field(

@@ -31,6 +31,7 @@ class RobotLink:
         self._robot: Robot | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._look: LookResult | None = None  # the robot's latest camera frames
+        self.needs_recentre = False  # the last primitive left the robot off a cell centre
 
     @property
     def robot(self) -> Robot:
@@ -48,7 +49,7 @@ class RobotLink:
         self._robot = robot
 
     async def close(self) -> None:
-        robot, self._robot, self._look = self._robot, None, None
+        robot, self._robot, self._look, self.needs_recentre = self._robot, None, None, False
         if robot is not None:
             await asyncio.to_thread(robot.close)
 
@@ -70,10 +71,19 @@ class RobotLink:
         await asyncio.to_thread(robot.stand if name == "stand" else robot.sit)
 
     async def execute(self, action: Action) -> tuple[PrimitiveResult, Pose]:
-        """Run a move; how it ended and the grid pose the robot is at after it."""
-        robot = self.robot
-        result = await asyncio.to_thread(robot.execute, action)
-        after = result.pose if result.pose is not None else await asyncio.to_thread(robot.pose)
+        """Run a move; how it ended and the grid pose (the nearest cell centre) after it."""
+        return await self._primitive(self.robot.execute, action)
+
+    async def recenter(self) -> tuple[PrimitiveResult, Pose]:
+        """Drive back to the nearest cell centre and grid heading (after an interrupted move)."""
+        return await self._primitive(self.robot.recenter)
+
+    async def _primitive(
+        self, run: Callable[..., PrimitiveResult], *args: Action
+    ) -> tuple[PrimitiveResult, Pose]:
+        result = await asyncio.to_thread(run, *args)
+        after = result.pose if result.pose is not None else await asyncio.to_thread(self.robot.pose)
+        self.needs_recentre = result.needs_recentre
         return result, after.grid
 
     async def look(self) -> LookResult:

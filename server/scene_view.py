@@ -417,6 +417,8 @@ def status_markdown(frame: Frame) -> str:
         lines.append(found_markdown(frame.found))
     if frame.error:
         lines.append(f"⚠ {markdown_text(frame.error)}")
+    elif frame.outcome is not None and frame.outcome.outcome != "done":
+        lines.append(f"{frame.outcome.action} {frame.outcome.outcome}: {markdown_text(frame.outcome.reason)}")
     lines.append(f"showing layer: **{frame.layer}**")
     return "  \n".join(lines)
 

@@ -1,21 +1,18 @@
-"""A session: one robot, its episode and the loop that drives the episode's search agent.
+"""A session: one robot, its episode and the loop that drives the episode's `SearchAgent`.
 
-The search itself is `legs_core.agent.SearchAgent`; a step here is `run_episode`'s, with a Robot.
-The session does the asynchronous work around it: threads, the robot, recording, publishing
-(docs/architecture.md, "The server"). Its rules:
+The session does the asynchronous work around the search (a step is `server.steps`'s): threads,
+the robot, recording, publishing (docs/architecture.md, "The server"). Its rules:
 
-- Threads. Public methods, the loop and publishing run on the event loop thread; every call on
-  the agent runs on the one agent thread (`server.workers.AgentThread`), so a plan needs no copy
-  of the belief; robot calls run on worker threads. REST, websockets and STOP wait on none.
+- Threads. Public methods, the loop and publishing run on the event loop; every call on the agent
+  runs on the one agent thread (`server.workers.AgentThread`), so a plan needs no copy of the
+  belief; robot calls run on worker threads. REST, websockets and STOP wait on none.
 - Order. The act lock orders changes to the episode: a step holds it from plan to publish, so
   human input, a settings change or a reset waits for the step in flight (at most one planning
-  budget and one robot primitive). STOP and pause take no lock: they halt the loop and the robot
-  at once, and a plan that returns after them is dropped.
-- Episodes. A new episode (recording, agent with any carried-over evidence, pose) is built
-  completely before it is swapped in, under the act lock.
-- Publishing. A frame is built from the episode and its agent's latest snapshot (never from the
-  agent). A step's events and frame are committed to the recording in one transaction before the
-  frame reaches any listener, so a kill -9 loses at most the step in flight.
+  budget and one primitive). STOP and pause take no lock: they halt the loop and the robot at
+  once (STOP then waits for the primitive it cut short to be recorded); a plan in flight is dropped.
+- Episodes. A new episode (recording, agent with carried-over evidence, pose) is built completely
+  before it is swapped in. Frames are built from the episode and the agent's latest snapshot, and
+  committed to the recording before they are published (`server.stream.Publisher`).
 """
 
 from __future__ import annotations
@@ -24,7 +21,7 @@ import asyncio
 import logging
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from concurrent.futures import Executor
 from dataclasses import astuple, replace
 from typing import Any
@@ -32,27 +29,26 @@ from typing import Any
 import numpy as np
 
 from legs_core.agent import SearchAgent
-from legs_core.belief import BELIEFS
 from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
 from legs_core.observation import GestureCone
 from legs_core.perception.settings import PerceptionSettings
-from legs_core.planning import PLANNERS, PlanningModel
+from legs_core.planning import PlanningModel
 from legs_core.world import World
 
-from .episode import MODES, Episode, HumanInput, Mode
+from .episode import MODES, Carried, Episode, HumanInput, Mode
 from .frame import Published, cone_json, scene_json
 from .grounding import Grounding, gesture_layer, language_layer
 from .recording import Event, Recorder
 from .robot_link import RobotFactory, RobotLink
-from .settings import ENGINE, LAYERS, LoopSettings, SessionError
-from .steps import act, action_event, ground, observe_human
+from .settings import CHOICES, ENGINE, LoopSettings, SessionError
+from .steps import StepResult, act, ground, observe_human, recentre
+from .stream import Publisher
 from .workers import AgentThread, RecorderThread
 
 __all__ = ["LoopSettings", "Session", "SessionError", "cone_json"]
 
 _LOG = logging.getLogger(__name__)
-FrameListener = Callable[[Published], None]
 
 
 class Session:
@@ -78,14 +74,13 @@ class Session:
         self._robot = RobotLink(robot_factory, robot_kind, self._background)
         self._perception_pool = perception_pool
         self._agents, self._recorder = AgentThread(), RecorderThread(recorder)
+        self._publisher = Publisher(self._recorder)
         self._rng = np.random.default_rng(seed)
         self._act_lock = asyncio.Lock()
         self._acting = asyncio.Lock()  # held while a primitive is carried out and published
         self._running = asyncio.Event()
-        self._listeners: list[FrameListener] = []
         self._tasks: set[asyncio.Task[None]] = set()
         self._episode: Episode | None = None
-        self._latest: Published | None = None
         self.step_seconds: deque[float] = deque(maxlen=500)  # work time of recent loop steps (no pacing)
         self.loop_steps = 0  # steps the loop has taken since the server started
 
@@ -99,7 +94,7 @@ class Session:
         """Connect the robot, start a recording and the background loop."""
         async with self._act_lock:
             await self._connect(self.world)
-            await self._swap(await self._new_episode(HumanInput(), {}))
+            await self._begin()
         self._tasks.add(asyncio.create_task(self._run(), name="legs-session-loop"))
 
     async def close(self) -> None:
@@ -113,11 +108,10 @@ class Session:
         self._agents.shutdown()
         self._recorder.shutdown()
 
-    def add_listener(self, listener: FrameListener) -> None:
+    def add_listener(self, listener: Callable[[Published], None]) -> None:
         """Call `listener(published)` on the event loop for every published frame."""
-        self._listeners.append(listener)
+        self._publisher.add_listener(listener)
 
-    # --- control ---------------------------------------------------------------------------
     async def start(self) -> None:
         """Run the loop; resumes a robot paused by STOP (the operator asked for motion)."""
         ep = self._live()
@@ -131,8 +125,7 @@ class Session:
         await self._control("pause")
 
     async def stop(self) -> None:
-        """STOP: halt the loop and the robot at once, ahead of anything queued. Answers once the
-        primitive in flight (cut short by the robot's stop) is recorded; a plan in flight is dropped."""
+        """STOP: halt the loop and the robot at once; answers once the primitive it cut short is recorded."""
         self._halt()
         await self._robot.stop()
         async with self._acting:
@@ -150,14 +143,14 @@ class Session:
         async with self._act_lock:
             if world is not None or self.robot_kind == "sim":
                 await self._connect(world or self.world)
-            await self._swap(await self._new_episode(HumanInput(), {}))
+            await self._begin()
 
     async def command(self, action: Action) -> None:
         """One operator-chosen primitive, handled like a planned one (the planner follows along)."""
         if self.episode.status == "running":
             raise SessionError("the loop is running: pause it before driving the robot by hand")
         async with self._act_lock:
-            await self._act(self._live(), action)
+            await self._act(self._live(), action, manual=True)
 
     async def posture(self, name: str) -> None:
         """stand or sit."""
@@ -183,7 +176,6 @@ class Session:
                 )
             await self._control("configure", {**changes, **engine})
 
-    # --- human input ----------------------------------------------------------------------
     async def instruct(self, text: str, mode: Mode = "replace") -> Grounding:
         """A typed or transcribed instruction that replaces the ones in effect (or, `mode="add"`,
         joins them): kappa per scene object and per Set-of-Marks mark of the robot's latest camera
@@ -226,14 +218,11 @@ class Session:
             "config": self.config.to_dict(),
             "settings": self.settings.__dict__.copy(),
             "robot": self._robot.health(),
-            "frame": None if self._latest is None else self._latest.frame.model_dump(mode="json"),
+            "frame": self._publisher.latest_json(),
             "history": [list(astuple(p)) for p in self.episode.visible_history(self.settings.reveal_target)],
-            "solvers": sorted(PLANNERS),
-            "beliefs": list(BELIEFS),
-            "layers": list(LAYERS),
+            **CHOICES,
         }
 
-    # --- the loop --------------------------------------------------------------------------
     async def _run(self) -> None:
         while True:
             await self._running.wait()
@@ -259,8 +248,7 @@ class Session:
                 return  # paused, or reset meanwhile
             if self.robot_kind == "sim":
                 await self._connect(self.world)
-            carried, events = old.carried()
-            await self._swap(await self._new_episode(old.human, carried, status="running"), *events)
+            await self._begin(old.carried())
 
     async def _human(
         self,
@@ -282,39 +270,45 @@ class Session:
             action, ep.state = await self._agents.call(ep.agent, lambda a: a.plan(pose))
             if from_loop and not self._running.is_set():
                 return  # paused or STOPped while it planned: the plan is dropped, nothing moves
-            await self._act(ep, action)
+            await self._act(ep, action, manual=not from_loop)
 
-    async def _act(self, ep: Episode, action: Action) -> None:
-        """Carry out `action` (the act lock held) and publish the step."""
+    async def _act(self, ep: Episode, action: Action, manual: bool) -> None:
+        """Carry out `action` (the act lock held), re-centring the robot first if the last move left
+        it off a cell centre (a step of its own); each step is published. A `manual` primitive the
+        robot refused (nothing happened) answers SessionError with why."""
         async with self._acting:
-            before = action_event(ep, action, self.settings.solver)
-            events, ok = await act(ep, action, self.world, self._robot, self._agents)
-            if not ok:
-                self._halt()
-            if ep.status == "done" and not self.settings.continuous:
-                self._running.clear()
-            await self._publish(before, *events)
+            result = None
+            if action != Action.FIND and self._robot.needs_recentre:
+                result = await self._published(ep, recentre(ep, self._robot))
+            if result is None or not result.halt:
+                result = await self._published(ep, act(ep, action, self.world, self._robot, self._agents))
+        if manual and result.refused is not None:
+            raise SessionError(result.refused)
 
-    # --- episodes and the robot ------------------------------------------------------------
+    async def _published(self, ep: Episode, step: Awaitable[StepResult]) -> StepResult:
+        result = await step
+        if result.halt or (ep.status == "done" and not self.settings.continuous):
+            self._halt()
+        await self._publish(*result.events)
+        return result
+
     async def _connect(self, world: World) -> None:
         """A new robot for `world`, which becomes the session's."""
         if world is not self.world:
             self.world, self.model = world, PlanningModel.build(world, self.config)
         await self._robot.connect(world)
 
-    async def _new_episode(
-        self, human: HumanInput, evidence: dict[str, np.ndarray], status: str = "paused"
-    ) -> Episode:
-        """A complete episode: its recording, its agent (with `evidence` observed), the robot's pose."""
+    async def _begin(self, carried: Carried | None = None) -> None:
+        """A new episode, built completely (its recording, its agent with any `carried` evidence,
+        the robot's pose) before it is swapped in and published; the old one's recording ends. One
+        that carries over a search (continuous mode) runs at once."""
+        human, evidence, events = carried or (HumanInput(), {}, ())
         pose = await self._robot.pose()
         scene, config = scene_json(self.world, True), self.config.to_dict()
         recording = await self._recorder.start(scene, config, self.robot_kind)
         s = self.settings
         agent, state = await self._agents.build(self.model, s.belief, s.solver, self._rng, evidence)
-        return Episode(recording, agent, state, pose, human, status=status)  # type: ignore[arg-type]
-
-    async def _swap(self, new: Episode, *events: Event) -> None:
-        """Swap in `new` (built completely) and publish it; the old episode's recording ends."""
+        new = Episode(recording, agent, state, pose, human, status="running" if carried else "paused")
         old, self._episode = self._episode, new
         if old is not None:
             await self._recorder.finish(old.recording)
@@ -335,7 +329,6 @@ class Session:
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
-    # --- publishing ------------------------------------------------------------------------
     async def _fail(self, error: str) -> None:
         self._halt()
         self.episode.error = error
@@ -348,13 +341,9 @@ class Session:
         await self._publish(Event("control", {"control": name, **(payload or {})}))
 
     async def _publish(self, *events: Event) -> None:
-        """Build the frame now, commit it with `events` (and the end of the recording at FIND),
-        then hand it to every listener."""
+        """The frame of the episode now, committed with `events` (and, at FIND, the end of the
+        recording), then handed to every listener."""
         ep, world = self.episode, self.world
         fan = self.model.sensor.fan(pack_pose(world, ep.pose))[0]
-        published = ep.publish(world, fan, self.config.vision, self.settings)
-        rows = [*events, Event("frame", published.text)]
-        await self._recorder.commit(ep.recording, ep.step, rows, ep.status == "done")
-        self._latest = published
-        for listener in self._listeners:
-            listener(published)
+        frame = ep.publish(world, fan, self.config.vision, self.settings)
+        await self._publisher.publish(ep.recording, ep.step, frame, events, ep.status == "done")

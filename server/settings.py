@@ -10,6 +10,7 @@ from legs_core.belief import BELIEFS
 from legs_core.planning import PLANNERS
 
 LAYERS = ("belief", *MODALITIES)
+CHOICES = {"solvers": sorted(PLANNERS), "beliefs": list(BELIEFS), "layers": list(LAYERS)}  # for the console
 ENGINE = ("fusion", "planner")  # the parts of a change that go to LegsConfig
 
 

@@ -2,60 +2,98 @@
 
 The live counterpart of a step of `legs_core.sim.episode.run_episode`: a move runs on the robot
 and the planner is told; a LOOK's detections of the look-alikes of what the words describe
-become a VisionObservation (Eq. 4, 1, 3); FIND names `SearchAgent.find`'s cell. Every call on
-the agent goes through the agent thread; the caller holds the session's act lock.
+become a VisionObservation (Eq. 4, 1, 3); FIND names `SearchAgent.find`'s cell. What the robot
+did with a primitive (`robot_bridge.Outcome`) decides whether it is a step: the step count counts
+what the robot did. Also the evidence of human input, and grounding an instruction. Every call
+on the agent goes through the agent thread; the caller holds the session's act lock.
 """
 
 from __future__ import annotations
 
 from concurrent.futures import Executor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from legs_core.agent import SearchAgent
 from legs_core.domain import Action, pack_pose
 from legs_core.perception.settings import PerceptionSettings
-from legs_core.world import World
-from robot_bridge import LookResult, RobotError
+from legs_core.world import Pose, World
+from robot_bridge import LookResult, Outcome, PrimitiveResult, RobotError
 
 from .episode import Episode, Mode
-from .frame import FrameDetection, FramePlan, detection, found
+from .frame import FrameDetection, FrameOutcome, FramePlan, detection, found
 from .grounding import Grounding, ground_instruction
 from .recording import Event
 from .robot_link import RobotLink
 from .settings import SessionError
 from .workers import AgentThread, in_thread
 
+RECENTRE = "RECENTRE"  # the robot drives back to the nearest cell centre (after an interrupted move)
 
-async def act(
-    ep: Episode, action: Action, world: World, robot: RobotLink, agents: AgentThread
-) -> tuple[list[Event], bool]:
-    """Carry out `action`; the episode takes what happened at once (its step, pose, belief, look,
-    FIND's answer, or why a move failed). Returns the step's events after its action's, and
-    whether it went as planned (False: a move the robot did not complete)."""
-    pose, events, ok = pack_pose(world, ep.pose), list[Event](), True
+
+@dataclass(frozen=True)
+class StepResult:
+    """What a primitive came to: its events (the step's, or a note of the attempt when nothing
+    happened), whether the loop must stop (the robot did not do what was asked), and, when the
+    robot refused it (nothing happened, no step), why."""
+
+    events: list[Event]
+    halt: bool = False
+    refused: str | None = None
+
+
+async def act(ep: Episode, action: Action, world: World, robot: RobotLink, agents: AgentThread) -> StepResult:
+    """Carry out `action`; the episode takes what happened at once (step, pose, belief, look,
+    FIND's answer, the robot's outcome, or why it failed). A step is counted when the robot did
+    something: a move done or one that moved the body, a LOOK, a FIND."""
+    pose, attempt = pack_pose(world, ep.pose), action_event(ep, action.name)
     if action.is_move:
-        result, after = await robot.execute(action)
-        # a move that did not complete: the tree assumed it, so a fresh planner (and belief)
-        work = (lambda a: a.update(action)) if result.ok else (lambda a: a.reconfigure())
-        _, ep.state = await agents.call(ep.agent, work)
-        ep.pose, ok = after, result.ok
-        if not ok:
-            ep.error = f"{action.name} did not complete: {result.reason}"
-    elif action == Action.LOOK:
+        return await _move(ep, action, robot, agents, attempt)
+    if action == Action.LOOK:
         look = await robot.look()
         detections, cells = look_detections(world, look, ep.human.grounding)
-        _, ep.state = await agents.call(
-            ep.agent, lambda a: a.update(Action.LOOK, a.observe_look(pose, cells))
-        )
+        _, ep.state = await agents.call(ep.agent, lambda a: a.update(action, a.observe_look(pose, cells)))
         ep.look, ep.detections = look, detections
-        events.append(look_event(detections, cells))
+        events = [attempt, look_event(detections, cells)]
     else:
         cell, ep.state = await agents.call(ep.agent, lambda a: find(a, pose))
-        ep.found, ep.status = found(world, cell), "done"
-    ep.step, ep.action = ep.step + 1, action
-    return events, ok
+        ep.found, ep.status, events = found(world, cell), "done", [attempt]
+    ep.step, ep.action, ep.outcome = ep.step + 1, action.name, None
+    return StepResult(events)
+
+
+async def recentre(ep: Episode, robot: RobotLink) -> StepResult:
+    """Back to the nearest cell centre and grid heading, a step of its own (the agent's pose is
+    that cell's already: the robot's grid pose is its nearest centre)."""
+    attempt = action_event(ep, RECENTRE)
+    result, after = await robot.recenter()
+    return _outcome(ep, RECENTRE, result, after, attempt)
+
+
+async def _move(
+    ep: Episode, action: Action, robot: RobotLink, agents: AgentThread, attempt: Event
+) -> StepResult:
+    result, after = await robot.execute(action)
+    if result.outcome is not Outcome.REFUSED:
+        # done or map-blocked: the model's transition; else the tree assumed a move that did not happen
+        work = (lambda a: a.update(action)) if result.ok else (lambda a: a.reconfigure())
+        _, ep.state = await agents.call(ep.agent, work)
+    return _outcome(ep, action.name, result, after, attempt)
+
+
+def _outcome(ep: Episode, name: str, result: PrimitiveResult, after: Pose, attempt: Event) -> StepResult:
+    """The episode after a robot primitive: a step if the robot did something, else a note."""
+    ep.outcome, ep.pose = FrameOutcome.of(name, result), after
+    if not result.ok:
+        ep.error = f"{name} {result.outcome.value}: {result.reason}"
+    if result.outcome is Outcome.DONE or result.moved:
+        ep.step, ep.action = ep.step + 1, name
+        events = [attempt]
+    else:  # nothing moved: not a step
+        events = [Event("control", {"control": result.outcome.value, **ep.outcome.model_dump()})]
+    refused = ep.error if result.outcome is Outcome.REFUSED else None
+    return StepResult(events, halt=not result.ok, refused=refused)
 
 
 async def ground(
@@ -104,10 +142,10 @@ def look_detections(
     return detections, cells
 
 
-def action_event(ep: Episode, action: Action, solver: str) -> Event:
+def action_event(ep: Episode, name: str) -> Event:
+    """The action as recorded: from where, and what the planner's last search said."""
     pose = [ep.pose.x, ep.pose.y, ep.pose.heading]
-    plan = FramePlan.of(ep.state.plan).model_dump()
-    return Event("action", {"action": action.name, "pose": pose, "solver": solver, "plan": plan})
+    return Event("action", {"action": name, "pose": pose, "plan": FramePlan.of(ep.state.plan).model_dump()})
 
 
 def look_event(detections: tuple[FrameDetection, ...], cells: set[int]) -> Event:

@@ -14,12 +14,16 @@ import asyncio
 import base64
 import time
 from collections import deque
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .recording import Event
+
 if TYPE_CHECKING:
     from .frame import Published
+    from .workers import RecorderThread
 
 MAX_FRAMES_PER_S = 20.0  # per viewer: more than a person can follow; bounds the cost of many viewers
 
@@ -123,3 +127,30 @@ class Hub:
             return
         for sub in self._subscribers:
             sub.put(frame)
+
+
+class Publisher:
+    """Publishes the session's frames: each one is committed to the recording with its step's
+    events before any listener gets it (a crash loses at most the step in flight, never a frame
+    a viewer saw); listeners run on the event loop, in order."""
+
+    def __init__(self, recorder: RecorderThread) -> None:
+        self.recorder = recorder
+        self.latest: Published | None = None
+        self._listeners: list[Callable[[Published], None]] = []
+
+    def add_listener(self, listener: Callable[[Published], None]) -> None:
+        self._listeners.append(listener)
+
+    def latest_json(self) -> dict[str, Any] | None:
+        """The latest published frame as JSON-ready data (None before the first)."""
+        return None if self.latest is None else self.latest.frame.model_dump(mode="json")
+
+    async def publish(
+        self, recording: int, step: int, frame: Published, events: Sequence[Event], done: bool
+    ) -> None:
+        """Commit `events` and the frame (and, `done`, the end of the recording), then hand it out."""
+        await self.recorder.commit(recording, step, [*events, Event("frame", frame.text)], done)
+        self.latest = frame
+        for listener in self._listeners:
+            listener(frame)

@@ -25,6 +25,7 @@ def frame_at(
         "shape": world.shape,
         "pose": (world.robot.x, world.robot.y, world.robot.heading),
         "action": None,
+        "outcome": None,
         "belief": text,
         "belief_peak": peak,
         "layers": {},
