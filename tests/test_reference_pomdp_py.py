@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -184,3 +185,21 @@ def test_missing_pomdp_py_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> No
     monkeypatch.delattr(reference, "pomdp_py_legs")
     with pytest.raises(ReferenceMissing, match=r"\[bench\]"):
         load_pomdp_py_legs()
+
+
+def test_solvers_reference_runs_every_row_on_one_table3_scene(tmp_path: Path) -> None:
+    from legs_core.experiments import benches
+
+    config = LegsConfig().replace(planner={"num_sims": 60})
+    run = benches.Run(1, 0, 1, "local", None, tmp_path, config, None)
+    text, rows = benches.solvers_reference(run, step_time_s=0.002)
+    assert [(r["solver"], r["budget"]) for r in rows] == [
+        ("pouct", "60 sims"),
+        ("pomdp_py", "60 sims"),
+        ("pomdp_py_uniform", "60 sims"),
+        ("pouct", "0.002 s"),
+        ("pomdp_py", "0.002 s"),
+    ]
+    assert len({r["seed"] for r in rows}) == 1  # one scene, Table 3's first
+    assert all(0 < r["steps"] <= 200 for r in rows)
+    assert "each success within the other's 95% interval" in text
