@@ -212,7 +212,7 @@ function showStats(frame) {
   setText("st-action", frame.action || "—");
   setText("st-entropy", frame.entropy.toFixed(2));
   setText("st-max", frame.max_belief.toFixed(3));
-  setText("st-target", frame.target_belief === undefined ? "hidden" : frame.target_belief.toFixed(3));
+  setText("st-target", frame.target_belief == null ? "hidden" : frame.target_belief.toFixed(3));
   const found = frame.found;
   setText("st-found", found ? (found.object_id || `cell ${found.cell}`) + (found.success === null ? "" : found.success ? " ✔" : " ✘") : "—");
   const pill = document.getElementById("status-pill");
@@ -227,9 +227,8 @@ function showStats(frame) {
 function resultText(frame, scene) {
   const found = frame.found;
   if (frame.status !== "done" || !found) return null;
-  const what = found.object_id
-    ? `${found.object_id}${scene && scene.descriptions && scene.descriptions[found.object_id] ? ` (${scene.descriptions[found.object_id]})` : ""}`
-    : `cell ${found.cell}, where no object stands`;
+  const label = found.label || (scene && scene.descriptions && scene.descriptions[found.object_id]);
+  const what = found.object_id ? `${found.object_id}${label ? ` (${label})` : ""}` : `cell ${found.cell}, where no object stands`;
   const verdict = found.success === true ? "✔ right: that is the object meant."
     : found.success === false ? "✘ wrong: the object meant is elsewhere."
     : "Right or wrong is not shown while the true target is hidden.";

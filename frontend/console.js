@@ -146,7 +146,8 @@ function wire() {
     document.getElementById(id).onclick = () => call("POST", "/api/session/control", { action }, action === "reset" ? "new episode: ready to search" : undefined);
   }
   document.querySelectorAll("[data-cmd]").forEach((b) => {
-    b.onclick = () => call("POST", `/api/robot/${b.dataset.cmd}`, undefined, `${b.dataset.cmd} ✓`);
+    // FIND's result comes with its frame (onStatus): no "find ✓" may cover it
+    b.onclick = () => call("POST", `/api/robot/${b.dataset.cmd}`, undefined, b.dataset.cmd === "find" ? undefined : `${b.dataset.cmd} ✓`);
   });
   document.querySelectorAll("#layer-tabs button").forEach((b) => {
     b.onclick = () => {

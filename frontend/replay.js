@@ -40,7 +40,7 @@ async function boot() {
     const cell = obj.cell[1] * rec.scene.size[0] + obj.cell[0];
     frames.forEach((f) => {
       f.target = target; f.target_belief = decodeLayer(f.belief)[cell] * f.belief_peak;
-      if (f.found && f.found.success === undefined) f.found.success = f.found.cell === cell;
+      if (f.found && f.found.success == null) f.found.success = f.found.cell === cell;
     });
   }
   map.setScene(rec.scene);

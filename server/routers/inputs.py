@@ -29,7 +29,7 @@ router = APIRouter(
     summary="A typed instruction, grounded against the scene's objects and the robot's camera frames",
 )
 async def instruction(body: Instruction, session: SessionDep) -> GroundingOut:
-    grounding = await session.instruct(body.text)
+    grounding = await session.instruct(body.text, mode=body.mode)
     return GroundingOut(text=body.text, **grounding.to_json())
 
 
