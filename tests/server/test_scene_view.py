@@ -73,3 +73,54 @@ def test_heatmap_image_rows_are_map_rows():
     rows, cols = hot[:, 0] // PIXELS_PER_CELL, hot[:, 1] // PIXELS_PER_CELL
     # viser lays image row 0 along the -y edge of the image plane (seen in the browser test's screenshot)
     assert set(rows) == {0} and set(cols) == {1}
+
+
+def test_the_camera_fan_is_clipped_to_the_map():
+    from legs_core.config import VisionConfig
+    from legs_core.world import load_scene
+    from server.scene_view import fan_segments
+
+    world, vision = load_scene("kitchen"), VisionConfig()  # 5 m x 5 m; the fan reaches 4 m
+    size = np.array([world.width, world.height]) * world.cell_size
+    for pose in [(0, 0, 2), (0, 0, 3), (9, 9, 0), (5, 5, 1), (0, 0, 0)]:
+        segments = fan_segments(pose, world, vision)
+        xy = segments[..., :2].reshape(-1, 2)
+        assert len(segments) > 0 and (xy >= -1e-9).all() and (xy <= size + 1e-9).all(), pose
+    inside = fan_segments((2, 5, 0), world, vision)  # facing +x from the middle: cut at x = 5 m
+    assert inside[..., 0].max() == pytest.approx(5.0) and len(inside) < 26
+
+
+def test_clip_segment_keeps_the_part_inside():
+    from server.scene_view import clip_segment
+
+    a, b = np.array([-1.0, 1.0]), np.array([3.0, 1.0])
+    assert np.allclose(clip_segment(a, b, (2.0, 2.0)), [[0.0, 1.0], [2.0, 1.0]])
+    assert clip_segment(np.array([3.0, 3.0]), np.array([4.0, 5.0]), (2.0, 2.0)) is None
+    assert np.allclose(
+        clip_segment(np.array([0.5, 0.5]), np.array([1.0, 1.5]), (2.0, 2.0)), [[0.5, 0.5], [1.0, 1.5]]
+    )
+
+
+def test_the_side_panel_shows_user_text_as_text():
+    from frame_support import frame_at
+
+    from server.frame import FrameFound
+    from server.scene_view import status_markdown
+
+    evil = "<img src=x onerror=alert(1)> **bold** [link](http://evil.example)"
+    found = FrameFound(cell=88, object_id="cup_window", label=evil, success=None)
+    text = status_markdown(frame_at(3, instructions=[evil], instruction=evil, found=found))
+    assert "<img" not in text and "**bold**" not in text and "](http" not in text
+    assert "&lt;img" in text and "\\*\\*bold\\*\\*" in text
+    assert "FIND → " in text and "Step 3" in text
+
+
+def test_only_the_marks_that_match_the_words_are_shown():
+    from server.frame import MAX_MATCHING_MARKS, matching_marks
+    from server.grounding import Mark
+
+    kappas = [0.9, 0.2, 0.5, 0.85, 0.44, 0.46, 0.7, 0.6, 0.95]
+    marks = [Mark("hand", i + 1, (0, 0, 1, 1), -1, k) for i, k in enumerate(kappas)]
+    shown = matching_marks(marks)
+    assert [m.kappa for m in shown] == [0.95, 0.9, 0.85, 0.7, 0.6][:MAX_MATCHING_MARKS]
+    assert matching_marks(marks[:3]) == [marks[0], marks[2]] and matching_marks([]) == []
