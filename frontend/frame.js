@@ -47,6 +47,8 @@
  * @property {[number, number, number]} apex - The wrist, metres in the map frame (x, y, z up).
  * @property {[number, number, number]} axis - Unit pointing direction in the map frame.
  * @property {number} sigma_deg - sigma_g of Eq. 6, the cone's opening, degrees.
+ * @property {?number} sigma_depth_deg - The opening within the plane the camera cannot resolve (a photo's depth), degrees; null for a cone without depth uncertainty.
+ * @property {?[number, number, number]} depth_normal - Unit normal of that plane in the map frame; null with sigma_depth_deg.
  */
 
 /**

@@ -42,6 +42,12 @@ Mode = Literal["replace", "add"]
 MODES: tuple[Mode, ...] = ("replace", "add")
 
 
+def check_mode(mode: str) -> None:
+    """ValueError naming `mode` unless it is one of MODES."""
+    if mode not in MODES:
+        raise ValueError(f"mode: {mode!r} is not one of {list(MODES)}")
+
+
 @dataclass(frozen=True)
 class HumanInput:
     """What the person has said and shown, in effect now (carried into the next episode in

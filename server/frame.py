@@ -50,11 +50,22 @@ class FrameCone(_Model):
     apex: tuple[float, float, float] = Field(description="The wrist, metres in the map frame (x, y, z up).")
     axis: tuple[float, float, float] = Field(description="Unit pointing direction in the map frame.")
     sigma_deg: float = Field(ge=0, description="sigma_g of Eq. 6, the cone's opening, degrees.")
+    sigma_depth_deg: float | None = Field(
+        ge=0,
+        description="The opening within the plane the camera cannot resolve (a photo's depth), "
+        "degrees; null for a cone without depth uncertainty.",
+    )
+    depth_normal: tuple[float, float, float] | None = Field(
+        description="Unit normal of that plane in the map frame; null with sigma_depth_deg."
+    )
 
     @classmethod
     def of(cls, cone: GestureCone) -> FrameCone:
-        apex, axis = (tuple(round(float(v), 4) for v in a) for a in (cone.apex, cone.axis))
-        return cls(apex=apex, axis=axis, sigma_deg=round(float(np.degrees(cone.sigma)), 3))  # type: ignore[arg-type]
+        apex, axis = _rounded(cone.apex), _rounded(cone.axis)
+        depth = None if cone.sigma_depth is None else round(float(np.degrees(cone.sigma_depth)), 3)
+        normal = None if cone.depth_normal is None else _rounded(cone.depth_normal)
+        sigma = round(float(np.degrees(cone.sigma)), 3)
+        return cls(apex=apex, axis=axis, sigma_deg=sigma, sigma_depth_deg=depth, depth_normal=normal)
 
 
 class FrameDetection(_Model):
@@ -275,6 +286,11 @@ def scene_json(world: World, reveal: bool) -> dict[str, Any]:
 def cone_json(cone: GestureCone) -> dict[str, Any]:
     """The cone as the API answers it (the frame's `cone`)."""
     return FrameCone.of(cone).model_dump()
+
+
+def _rounded(vector: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (round(float(v), 4) for v in vector)
+    return x, y, z
 
 
 def joined(instructions: Iterable[str]) -> str | None:

@@ -11,11 +11,9 @@ import asyncio
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from legs_core.domain import Action
 from legs_core.world import Pose, World
-from robot_bridge import BridgeState, LookResult, PrimitiveResult, Robot, RobotError
+from robot_bridge import BridgeState, CameraFrame, LookResult, PrimitiveResult, Robot, RobotError
 
 from .settings import SessionError
 
@@ -97,12 +95,13 @@ class RobotLink:
             return self._look
         return await self.look()
 
-    async def camera_pose(self) -> np.ndarray:
-        """The map_T_camera of the robot's latest camera frame (looking if it has none yet)."""
+    async def camera(self) -> CameraFrame:
+        """The robot's latest camera frame (looking if it has none yet): its image, intrinsics and
+        map_T_camera."""
         look = await self.latest_look()
         if not look.frames:
             raise SessionError("the robot has no camera frame to place the gesture image in the map")
-        return look.frames[0].map_T_camera
+        return look.frames[0]
 
     async def pose(self) -> Pose:
         return (await asyncio.to_thread(self.robot.pose)).grid

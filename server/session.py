@@ -35,8 +35,9 @@ from legs_core.observation import GestureCone
 from legs_core.perception.settings import PerceptionSettings
 from legs_core.planning import PlanningModel
 from legs_core.world import World
+from robot_bridge import CameraFrame
 
-from .episode import MODES, Carried, Episode, HumanInput, Mode
+from .episode import Carried, Episode, HumanInput, Mode, check_mode
 from .frame import Published, cone_json, scene_json
 from .grounding import Grounding, gesture_layer, language_layer
 from .recording import Event, Recorder
@@ -180,8 +181,7 @@ class Session:
         """A typed or transcribed instruction that replaces the ones in effect (or, `mode="add"`,
         joins them): kappa per scene object and per Set-of-Marks mark of the robot's latest camera
         frames -> kappa per cell -> Eq. 5 -> the belief."""
-        if mode not in MODES:
-            raise ValueError(f"mode: {mode!r} is not one of {list(MODES)}")
+        check_mode(mode)
         world, config, pool = self.world, self.config, self._perception_pool
         grounding, look = await ground(
             world, text, self._robot, pool, self.settings.use_embeddings, self.perception
@@ -207,9 +207,9 @@ class Session:
         """An input that changes nothing by itself (e.g. a transcript), kept in the recording."""
         self._recorder.queue(self.episode.recording, self.episode.step, [Event("input", payload)])
 
-    async def latest_camera_pose(self) -> np.ndarray:
-        """The map_T_camera of the robot's latest camera frame (looking if it has not looked yet)."""
-        return await self._robot.camera_pose()
+    async def latest_camera(self) -> CameraFrame:
+        """The robot's latest camera frame, with its intrinsics and map_T_camera (looking if none yet)."""
+        return await self._robot.camera()
 
     def state(self) -> dict[str, Any]:
         """Session state for GET /api/session; `frame` is the latest published one."""

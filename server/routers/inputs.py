@@ -83,7 +83,7 @@ async def gesture_image(
     if camera_pose:
         camera, source = parse_camera_pose(camera_pose), "operator"
     else:
-        camera, source = await session.latest_camera_pose(), "robot camera"
+        camera, source = (await session.latest_camera()).map_T_camera, "robot camera"
     loop = asyncio.get_running_loop()
     reading = await loop.run_in_executor(
         request.app.state.perception_pool,
