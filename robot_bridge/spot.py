@@ -25,7 +25,8 @@ import math
 import os
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import grpc
@@ -168,6 +169,7 @@ class SpotRobot(SupervisedRobot):
         self._map_T_odom = SE2()
         self._link: SpotLink | None = None
         self._link_lock = threading.Lock()  # guards swapping the link (connect, recovery, close)
+        self._recovering = threading.Lock()  # one recovery at a time (watchdog or resume())
         self._last_state: robot_state_pb2.RobotState | None = None
         self._last_state_at: float | None = None
         self._last_body: SE2 | None = None  # odom_T_body in the last state
@@ -263,37 +265,25 @@ class SpotRobot(SupervisedRobot):
         here = self._snap(start)
         if action is not None and not action.is_move:  # LOOK and FIND do not move the body
             return PrimitiveResult(action, True, "", here)
-        recentred = ""
-        if self._off_centre(start, here.grid):
-            result = self._drive(action, here.grid, cancel, start, recentring=True)
-            if action is None or not result.ok:
-                return result
-            recentred = f"re-centred first ({result.reason}); "
-            here = result.pose or here
-        elif action is None:
-            return PrimitiveResult(None, True, "already on a cell centre", here)
+        if not self._off_centre(start, here.grid):
+            if action is None:
+                return PrimitiveResult(None, True, "already on a cell centre", here)
+            return self._move(action, here, cancel, start)
+        centred = self._drive(None, here.grid, cancel, start)  # back to the nearest cell centre
+        if action is None:
+            return centred
+        if not centred.ok:
+            return replace(centred, action=action, reason=f"re-centring first failed: {centred.reason}")
+        result = self._move(action, centred.pose or here, cancel, start)
+        reason = f"re-centred first ({centred.reason})" + (f"; {result.reason}" if result.reason else "")
+        return replace(result, reason=reason, recentred=True, moved=True)
+
+    def _move(self, action: Action, here: MapPose, cancel: threading.Event, start: SE2) -> PrimitiveResult:
+        """One cell along the body's x axis or a quarter turn, from the centre of `here`."""
         target = transition(self._world, here.grid, action)
-        if target == here.grid:
-            return PrimitiveResult(
-                action,
-                True,
-                recentred + "blocked",
-                here,
-                Outcome.BLOCKED,
-                moved=bool(recentred),
-                recentred=bool(recentred),
-            )
-        result = self._drive(action, target, cancel, start)
-        return (
-            replace(
-                result,
-                reason=recentred + result.reason,
-                recentred=bool(recentred),
-                moved=result.moved or bool(recentred),
-            )
-            if recentred
-            else result
-        )
+        if target == here.grid:  # the map blocks it: nothing is sent
+            return PrimitiveResult(action, True, "blocked", here, Outcome.BLOCKED)
+        return self._drive(action, target, cancel, start)
 
     def _send_stop(self) -> None:
         link = self._link
@@ -356,15 +346,10 @@ class SpotRobot(SupervisedRobot):
         return self._off_by(odom_T_body, self._goal_in_odom(cell)) is not None
 
     def _drive(
-        self,
-        action: Action | None,
-        target: Pose,
-        cancel: threading.Event,
-        start: SE2,
-        recentring: bool = False,
+        self, action: Action | None, target: Pose, cancel: threading.Event, start: SE2
     ) -> PrimitiveResult:
         """Re-send a trajectory to the `target` grid pose until the robot stops there; succeed
-        only if it stands at the goal within the tolerances.
+        only if it stands at the goal within the tolerances. `action` None: a re-centring.
 
         Raises PrimitiveFault (saying whether the body moved) when the robot fails to answer."""
         goal = self._goal_in_odom(target)
@@ -383,7 +368,7 @@ class SpotRobot(SupervisedRobot):
                 outcome=Outcome.INTERRUPTED,
                 reason=f"stopped {off[0]:.2f} m and {off[1]:.0f} deg from the goal",
             )
-        if recentring and ok:
+        if action is None and ok:
             gone = math.hypot(goal.x - start.x, goal.y - start.y)
             return replace(result, reason=f"re-centred: drove {gone:.2f} m to the cell centre")
         return result
@@ -498,7 +483,8 @@ class SpotRobot(SupervisedRobot):
         link = self._linked()
         try:
             if link.robot_restarted():
-                return self._rebuild("the robot restarted")
+                with self._recovery_turn() as mine:
+                    return self._rebuild() if mine else fault
             owner = link.lease_owner()
         except RobotError as exc:
             return f"lease lost ({exc})"
@@ -519,22 +505,35 @@ class SpotRobot(SupervisedRobot):
         if self._closing.is_set() or not self._auto_recover or time.monotonic() < self._next_check:
             return self._recovery_fault or why
         self._next_check = time.monotonic() + self.settings.recovery_period
-        link = self._link
-        try:
-            if link is not None:
-                link.authenticate()
-                if not (link.robot_restarted() or link.estop_lost()):
-                    self._recovery_fault = None
-                    _LOG.info("Spot token renewed with a fresh login")
-                    return None
-            return self._rebuild("the robot restarted" if link is not None else why)
-        except RobotError as exc:  # retried while the robot does not answer; else the operator's fix
-            self._auto_recover = isinstance(exc, RobotDisconnected)
-            self._recovery_fault = f"{why}; logging in again failed: {exc}"
-            self._last_error = self._recovery_fault
-            return self._recovery_fault
+        with self._recovery_turn() as mine:
+            if not mine:  # the watchdog and resume() both try: one at a time
+                return self._recovery_fault or why
+            link = self._link
+            try:
+                if link is not None:
+                    link.authenticate()
+                    if not (link.robot_restarted() or link.estop_lost()):
+                        self._recovery_fault = None
+                        _LOG.info("Spot token renewed with a fresh login")
+                        return None
+                return self._rebuild()
+            except RobotError as exc:  # retried while the robot does not answer; else the operator's fix
+                self._auto_recover = isinstance(exc, RobotDisconnected)
+                self._recovery_fault = f"{why}; logging in again failed: {exc}"
+                self._last_error = self._recovery_fault
+                return self._recovery_fault
 
-    def _rebuild(self, why: str) -> str:
+    @contextmanager
+    def _recovery_turn(self) -> Iterator[bool]:
+        """Whether this thread may recover the link now (no other thread is at it)."""
+        mine = self._recovering.acquire(blocking=False)
+        try:
+            yield mine
+        finally:
+            if mine:
+                self._recovering.release()
+
+    def _rebuild(self, why: str = "the robot restarted") -> str:
         """Bring a fresh link up to a restarted robot (login, time sync, lease, estop; motors
         stay off), re-anchored where the robot stood. Returns the news for the operator."""
         old_map_pose = self._map_T_odom * self._last_body if self._last_body is not None else None
