@@ -22,7 +22,7 @@ from bosdyn.api import estop_pb2, robot_state_pb2
 from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive
 
 from .base import RobotError
-from .spot_errors import sdk_errors
+from .spot_errors import Unsupported, sdk_errors
 
 _LOG = logging.getLogger(__name__)
 _Level = estop_pb2.EstopStopLevel
@@ -57,9 +57,14 @@ class EstopView:
 
 
 def read_estop(client: EstopClient, own_id: str | None, timeout: float) -> EstopView:
-    """The estop status, with our own endpoint (`own_id`) told apart from the others."""
-    with sdk_errors("estop status"):
-        status = client.get_status(timeout=timeout)
+    """The estop status, with our own endpoint (`own_id`) told apart from the others. A robot
+    that does not report it gives a view that knows of no other endpoint (the robot itself then
+    refuses to power on while an estop holds it)."""
+    try:
+        with sdk_errors("estop status"):
+            status = client.get_status(timeout=timeout)
+    except Unsupported:
+        return EstopView(False, (), (), own_id is not None, "the robot does not report its estop status")
     live, holders, own_registered = [], [], False
     for entry in status.endpoints:
         own_registered = own_registered or (own_id is not None and entry.endpoint.unique_id == own_id)

@@ -1,6 +1,8 @@
 """Against a real Spot, only when SPOT_HOST is set (with SPOT_USERNAME, SPOT_PASSWORD, and
-SPOT_PORT / SPOT_CA where needed). The robot stands up, takes pictures and sits down; it only
-turns on the spot (left, then right) when SPOT_ALLOW_MOTION=1. Give it two metres of free space.
+SPOT_PORT / SPOT_CA where needed). Connecting leaves the motors off; Run (resume) powers on and
+stands; the robot takes pictures and close() sits it down, powers off, deregisters the estop
+endpoint and returns the lease. It only turns on the spot (left, then right) when
+SPOT_ALLOW_MOTION=1. Give it two metres of free space, and keep the tablet's estop at hand.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ def test_a_real_spot_connects_stands_looks_and_sits():
     robot.connect()
     try:
         health = robot.health()
+        assert health.state is BridgeState.PAUSED and health.has_lease  # nothing moves before Run
+        robot.resume()
+        health = robot.health()
         assert health.state is BridgeState.READY and health.has_lease and health.powered
         assert robot.pose().grid == world.robot
         look = robot.look()
@@ -32,5 +37,5 @@ def test_a_real_spot_connects_stands_looks_and_sits():
             assert robot.execute(Action.TURN_LEFT).ok and robot.pose().grid.heading == (heading + 1) % 4
             assert robot.execute(Action.TURN_RIGHT).ok and robot.pose().grid.heading == heading
     finally:
-        robot.close()
-    assert robot.state is BridgeState.DISCONNECTED
+        report = robot.close()
+    assert robot.state is BridgeState.DISCONNECTED and report.ok, report

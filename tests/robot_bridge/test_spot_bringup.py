@@ -92,3 +92,12 @@ def test_a_connect_that_fails_after_the_lease_gives_it_back(fake_spot, test_ca, 
     assert wait_for(lambda: not fake_spot.lease_owner.client_name, timeout=3)
     assert fake_spot.estop_endpoints() == [] and not fake_spot.motors_on
     assert "SetEstopConfig" not in fake_spot.calls
+
+
+def test_a_robot_that_reports_no_estop_status_still_gets_our_estop(fake_spot, test_ca, kitchen):
+    fake_spot.unimplemented.add("GetEstopSystemStatus")
+    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca))
+    robot.connect()
+    robot.resume()
+    assert fake_spot.estop_endpoints() == ["legs"] and fake_spot.motors_on
+    assert robot.close().ok and fake_spot.estop_endpoints() == []
