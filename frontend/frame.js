@@ -59,7 +59,7 @@
  * @property {[number, number, number, number]} bbox - x0, y0, x1, y1 in image pixels, exclusive end.
  * @property {number} score - The detector's confidence.
  * @property {?[number, number]} cell - The map cell (x, y) of the object; null if unknown.
- * @property {boolean} sought - True when it is a look-alike of what the words describe (World.detectable), so it counts as a detection of Eq. 4.
+ * @property {boolean} sought - True when it is of the category the robot was told to find (any before words), so it counts as a detection of Eq. 4.
  */
 
 /**

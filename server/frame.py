@@ -77,8 +77,8 @@ class FrameDetection(_Model):
     score: float = Field(description="The detector's confidence.")
     cell: tuple[int, int] | None = Field(description="The map cell (x, y) of the object; null if unknown.")
     sought: bool = Field(
-        description="True when it is a look-alike of what the words describe (World.detectable), so it "
-        "counts as a detection of Eq. 4."
+        description="True when it is of the category the robot was told to find (any before words), "
+        "so it counts as a detection of Eq. 4."
     )
 
 
@@ -232,8 +232,9 @@ class Published:
         return cls(frame, frame.model_dump_json(), **rest)
 
 
-def detection(d: Detection, world: World, sought: set[str]) -> FrameDetection:
-    """A robot detection with the map cell of the scene object it is (if the robot knows which)."""
+def detection(d: Detection, world: World, category: str | None) -> FrameDetection:
+    """A robot detection with the map cell of the scene object it is (if the robot knows which);
+    sought when that object is of `category` (any, for None)."""
     obj = next((o for o in world.objects if o.id == d.object_id), None)
     return FrameDetection(
         object_id=d.object_id,
@@ -241,7 +242,7 @@ def detection(d: Detection, world: World, sought: set[str]) -> FrameDetection:
         bbox=d.bbox,
         score=d.score,
         cell=None if obj is None else obj.cell,
-        sought=obj is not None and obj.id in sought,
+        sought=obj is not None and category in (None, obj.category),
     )
 
 

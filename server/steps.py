@@ -1,8 +1,8 @@
 """One step of an episode with a robot: the robot acts and the agent observes what followed.
 
 The live counterpart of a step of `legs_core.sim.episode.run_episode`: a move runs on the robot
-and the planner is told; a LOOK's detections of the look-alikes of what the words describe
-become a VisionObservation (Eq. 4, 1, 3); FIND names `SearchAgent.find`'s cell. What the robot
+and the planner is told; a LOOK's detections of the objects of the task's category (what the
+words describe) become a VisionObservation (Eq. 4, 1, 3); FIND names `SearchAgent.find`'s cell. What the robot
 did with a primitive (`robot_bridge.Outcome`) decides whether it is a step: the step count counts
 what the robot did. Also the evidence of human input, and grounding an instruction. Every call
 on the agent goes through the agent thread; the caller holds the session's act lock.
@@ -134,12 +134,22 @@ def find(agent: SearchAgent, pose: int) -> int:
 def look_detections(
     world: World, look: LookResult, grounding: Grounding | None
 ) -> tuple[tuple[FrameDetection, ...], set[int]]:
-    """A LOOK's detections and the cells of those that count for Eq. 4: the look-alikes of what the
-    words describe best, any object before words (`World.detectable`, as in legs_core.sim.episode)."""
-    sought = {o.id for o in world.detectable(grounding.kappa if grounding else None)}
-    detections = tuple(detection(d, world, sought) for d in look.detections)
+    """A LOOK's detections and the cells of those that count for Eq. 4: the objects of the task's
+    category (`task_category`), any object before words."""
+    category = task_category(world, grounding)
+    detections = tuple(detection(d, world, category) for d in look.detections)
     cells = {world.cell_index(*d.cell) for d in detections if d.sought and d.cell is not None}
     return detections, cells
+
+
+def task_category(world: World, grounding: Grounding | None) -> str | None:
+    """The category of object the robot is told to find (docs/architecture.md, "The task"): that of
+    the objects the words describe best, when they share one; None (any object) otherwise."""
+    if grounding is None or not grounding.kappa:
+        return None
+    best = max(grounding.kappa.values())
+    kinds = {world.object(oid).category for oid, k in grounding.kappa.items() if k == best}
+    return kinds.pop() if len(kinds) == 1 else None
 
 
 def action_event(ep: Episode, name: str) -> Event:

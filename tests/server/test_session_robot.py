@@ -42,3 +42,23 @@ def test_a_move_the_map_blocks_moves_nothing_and_is_no_step(client):
     assert client.post("/api/robot/forward", headers=AUTH).status_code == 200
     f = frame(client)
     assert f["step"] == 1 and f["action"] == "FORWARD" and f["outcome"]["outcome"] == "done"
+
+
+def test_a_look_counts_the_objects_of_the_category_the_words_name(client):
+    client.post("/api/robot/look", headers=AUTH)
+    unprompted = frame(client)["detections"]
+    assert len(unprompted) >= 2 and all(d["sought"] for d in unprompted)  # before words: any object
+    client.post("/api/session/control", json={"action": "reset"}, headers=AUTH)
+    client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+    client.post("/api/robot/look", headers=AUTH)
+    seen = frame(client)["detections"]
+    assert {d["object_id"] for d in seen} == {d["object_id"] for d in unprompted}
+    assert (
+        {d["object_id"] for d in seen if d["sought"]}
+        == {d["object_id"] for d in seen if d["object_id"].startswith("cup")}
+        != set()
+    )
+    events = client.get(f"/api/recordings/{frame(client)['recording']}", headers=AUTH).json()["events"]
+    looked = next(e["payload"] for e in events if e["kind"] == "observation")
+    cup_cells = {10 * d["cell"][1] + d["cell"][0] for d in seen if d["sought"]}
+    assert set(looked["detected_cells"]) == cup_cells
