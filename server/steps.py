@@ -77,7 +77,7 @@ async def _move(
     result, after = await robot.execute(action)
     if result.outcome is not Outcome.REFUSED:
         # done or map-blocked: the model's transition; else the tree assumed a move that did not happen
-        work = (lambda a: a.update(action)) if result.ok else (lambda a: a.reconfigure())
+        work = (lambda a: a.update(action)) if result.ok else (lambda a: a.forget_plan())
         _, ep.state = await agents.call(ep.agent, work)
     return _outcome(ep, action.name, result, after, attempt)
 
@@ -119,9 +119,8 @@ def observe_human(agent: SearchAgent, mode: Mode, **logliks: np.ndarray) -> None
     """Human evidence that joins what the person said or showed (`add`) or replaces it (Eq. 1, 3)."""
     if mode == "add":
         agent.observe_human(**logliks)
-    else:  # until SearchAgent.replace_human (agent-requests.md): through its public evidence
-        agent.evidence.update(logliks)
-        agent.reconfigure()
+    else:
+        agent.replace_human(**logliks)
 
 
 def find(agent: SearchAgent, pose: int) -> int:
