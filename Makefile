@@ -3,8 +3,11 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
-# torch first, pinned: an unpinned torch pulls a CUDA build of several GB (see docs in README)
+# torch first, its CPU-only build: on Linux the default index's torch, pinned or not, depends on the
+# CUDA libraries (several GB). PyTorch's CPU index has the CPU build; where that index does not
+# answer within 5 s, the default index (or a local wheel folder) is used instead (README).
 TORCH := torch==2.13.0
+TORCH_CPU_INDEX := https://download.pytorch.org/whl/cpu
 
 .PHONY: setup run test test-slow lint bench
 
@@ -13,7 +16,9 @@ setup: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet $(TORCH)
+	$(PY) -c "import urllib.request as u; u.urlopen('$(TORCH_CPU_INDEX)/torch/', timeout=5)" 2>/dev/null \
+	  && $(PIP) install --quiet --index-url $(TORCH_CPU_INDEX) $(TORCH) \
+	  || $(PIP) install --quiet $(TORCH)
 	$(PIP) install --quiet --no-deps mediapipe==1.2.3 rapidocr-onnxruntime==1.4.4
 	$(PIP) install --quiet -e '.[all,dev]'
 	touch $@
