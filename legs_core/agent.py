@@ -95,14 +95,21 @@ class SearchAgent:
         if self._planned:
             self._new_planner()
 
-    def replace_human(self, **logliks: np.ndarray) -> None:
+    def replace_human(self, kappa: Mapping[int, float] | None = None, **logliks: np.ndarray) -> None:
         """Pointing and / or words that replace what the person showed or said before (a new
         instruction, not a second one): each given modality's evidence becomes `loglik`, and the
-        belief is rebuilt from the evidence (as `reconfigure`); the planner starts without a tree."""
+        belief is rebuilt from the evidence (as `reconfigure`); the planner starts without a tree.
+        New words come with `kappa`, their score of the objects detected so far by cell: the old
+        words' kappa at detection is forgotten and these apply instead (Eq. 5, as in `observe_look`)."""
         unknown = set(logliks) - {"gesture", "language"}
         if unknown:
             raise ValueError(f"unknown human modality {sorted(unknown)}; expected gesture or language")
         self.evidence.update(logliks)
+        if kappa is not None:
+            self._kappa = {}
+            seen = self._language_at_detection(kappa)
+            if seen is not None:
+                self.evidence["language"] = seen + self.evidence.get("language", 0.0)
         self.reconfigure()
 
     def forget_plan(self) -> None:

@@ -93,3 +93,18 @@ def test_a_new_instruction_replaces_the_last_and_an_added_one_stacks() -> None:
     once.observe_human(language=words)
     assert replaced.snapshot().probabilities == pytest.approx(once.snapshot().probabilities)
     assert stacked.snapshot().max_belief > replaced.snapshot().max_belief
+
+
+def test_new_words_rescore_the_objects_already_seen() -> None:
+    """Replacing the instruction replaces its kappa at the cells detected so far, as if the new
+    words had been there when they were seen."""
+    world = small_world()
+    model = PlanningModel.build(world.static_view(), SMALL)
+    pose, cell = pack_pose(world, world.robot), world.cell_index(4, 2)
+    agent = SearchAgent(model, planner=None)
+    agent.observe_look(pose, {cell}, kappa={cell: 0.9})
+    agent.replace_human(language=np.zeros(world.shape), kappa={cell: 0.1})
+    fresh = SearchAgent(model, planner=None)
+    fresh.observe_look(pose, {cell}, kappa={cell: 0.1})
+    assert agent.evidence["language"] == pytest.approx(fresh.evidence["language"])
+    assert agent.snapshot().probabilities == pytest.approx(fresh.snapshot().probabilities)
