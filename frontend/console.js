@@ -75,8 +75,7 @@ function onFrame(frame) {
 function onStatus(frame) {
   lastStatus = frame.status;
   updateControls();
-  const result = resultText(frame, map.scene);
-  if (result) say(result.text, result.kind === "bad");
+  if (frame.status === "done") say(`FIND after ${frame.step} step${frame.step === 1 ? "" : "s"}: the episode is over (the result is below)`);
   else if (frame.status === "running") say("searching…");
   else if (frame.status === "paused" && frame.step > 0) say(`paused at step ${frame.step}`);
 }

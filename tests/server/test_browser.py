@@ -237,7 +237,7 @@ def test_after_find_a_banner_says_what_was_found_and_run_is_off(served: str, con
     text = banner.inner_text()
     assert text.startswith("FIND: the robot names ") and "Press ↺ Reset to search again." in text
     assert "true target is hidden" in text  # right or wrong is not for visitors while hidden
-    assert page.inner_text("#status-line").startswith("FIND:")
+    assert page.inner_text("#status-line").startswith("FIND after 1 step:")  # no stale "start"
     assert page.is_disabled("#run") and page.is_disabled("#step") and page.is_disabled("[data-cmd=forward]")
     assert page.is_enabled("#reset") and page.is_enabled("#stop")
     page.screenshot(path=str(ARTIFACTS / "result-banner.png"), full_page=True)
