@@ -33,7 +33,7 @@ import grpc
 from bosdyn.api import basic_command_pb2, image_pb2, robot_command_pb2, robot_state_pb2
 from bosdyn.client.frame_helpers import BODY_FRAME_NAME, get_a_tform_b, get_se2_a_tform_b
 from bosdyn.client.image import ImageClient, build_image_request
-from bosdyn.client.robot_command import RobotCommandBuilder, RobotCommandClient, blocking_sit
+from bosdyn.client.robot_command import RobotCommandBuilder, RobotCommandClient
 
 from legs_core.domain import Action, transition
 from legs_core.world import Pose, World
@@ -252,12 +252,7 @@ class SpotRobot(SupervisedRobot):
 
     def sit(self) -> None:
         self.stop()
-        with sdk_errors("sit"):
-            blocking_sit(
-                self._linked().client(RobotCommandClient),
-                timeout_sec=self.settings.stand_timeout,
-                update_frequency=10,
-            )
+        self._linked().sit()
 
     # --- SupervisedRobot hooks -------------------------------------------------------------
     def _run_primitive(self, action: Action | None, cancel: threading.Event) -> PrimitiveResult:
@@ -520,7 +515,7 @@ class SpotRobot(SupervisedRobot):
             except RobotError as exc:  # retried while the robot does not answer; else the operator's fix
                 self._auto_recover = isinstance(exc, RobotDisconnected)
                 self._recovery_fault = f"{why}; logging in again failed: {exc}"
-                self._last_error = self._recovery_fault
+                self._explain_pause(self._recovery_fault)
                 return self._recovery_fault
 
     @contextmanager

@@ -24,9 +24,9 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, TypeAlias, TypeVar
 
-from bosdyn.api import lease_pb2, robot_state_pb2
+from bosdyn.api import basic_command_pb2, lease_pb2, mobility_command_pb2, robot_command_pb2, robot_state_pb2
 from bosdyn.client import create_standard_sdk
 from bosdyn.client.common import BaseClient
 from bosdyn.client.directory import DirectoryClient
@@ -34,7 +34,7 @@ from bosdyn.client.estop import EstopClient
 from bosdyn.client.lease import Error as LeaseWalletError
 from bosdyn.client.lease import LeaseClient, LeaseKeepAlive, LeaseState
 from bosdyn.client.robot import Robot as SdkRobot
-from bosdyn.client.robot_command import RobotCommandBuilder, RobotCommandClient, blocking_stand
+from bosdyn.client.robot_command import RobotCommandBuilder, RobotCommandClient
 from bosdyn.client.robot_state import RobotStateClient
 from bosdyn.client.time_sync import TimeSyncError
 
@@ -55,6 +55,17 @@ _BACKOFF_OPTIONS = [
 _BOOTSTRAP_AUTHORITIES = ("auth.spot.robot", "api.spot.robot", "id.spot.robot")
 _DEFAULT_PORT = 443
 _MOTORS_ON = robot_state_pb2.PowerState.STATE_ON
+_Status = basic_command_pb2.RobotCommandFeedbackStatus
+_MobilityFeedback: TypeAlias = mobility_command_pb2.MobilityCommand.Feedback
+_Reached: TypeAlias = Callable[[_MobilityFeedback], bool]
+
+
+def _standing(feedback: _MobilityFeedback) -> bool:
+    return feedback.stand_feedback.status == basic_command_pb2.StandCommand.Feedback.STATUS_IS_STANDING
+
+
+def _sitting(feedback: _MobilityFeedback) -> bool:
+    return feedback.sit_feedback.status == basic_command_pb2.SitCommand.Feedback.STATUS_IS_SITTING
 
 
 class _LeaseKeepAlive(LeaseKeepAlive):
@@ -255,10 +266,29 @@ class SpotLink:
             self.robot.power_on(timeout_sec=s.power_timeout, update_frequency=10, timeout=s.rpc_timeout)
 
     def stand(self) -> None:
-        with sdk_errors("stand"):
-            blocking_stand(
-                self.client(RobotCommandClient), timeout_sec=self.settings.stand_timeout, update_frequency=10
-            )
+        self._posture("stand", RobotCommandBuilder.synchro_stand_command(), _standing)
+
+    def sit(self) -> None:
+        self._posture("sit", RobotCommandBuilder.synchro_sit_command(), _sitting)
+
+    def _posture(self, what: str, command: robot_command_pb2.RobotCommand, reached: _Reached) -> None:
+        """Send a stand or sit and follow its feedback until `reached`, every RPC with a deadline
+        (the SDK's blocking_stand/blocking_sit give one RPC the whole timeout)."""
+        s, client = self.settings, self.client(RobotCommandClient)
+        deadline = time.monotonic() + s.stand_timeout
+        with sdk_errors(what):
+            command_id = client.robot_command(command, timeout=s.rpc_timeout)
+            while time.monotonic() < deadline:
+                response = client.robot_command_feedback(command_id, timeout=s.rpc_timeout)
+                mobility = response.feedback.synchronized_feedback.mobility_command_feedback
+                if mobility.status != _Status.STATUS_PROCESSING:
+                    raise RobotError(
+                        f"{what}: the robot ended the command ({_Status.Status.Name(mobility.status)})"
+                    )
+                if reached(mobility):
+                    return
+                time.sleep(0.1)
+        raise RobotDisconnected(f"{what}: not done within {s.stand_timeout:g} s")
 
     def send_stop(self, timeout: float | None = None) -> None:
         with sdk_errors("stop"):

@@ -10,10 +10,11 @@ import time
 import grpc
 import pytest
 from fake_spot import wait_for
-from spot_support import fake_owner_is_us
+from spot_support import fake_owner_is_us, settings_for
 
 from legs_core.domain import Action
 from robot_bridge import BridgeState
+from robot_bridge.spot import SpotRobot
 
 
 def _paused_with(robot, words: str, timeout: float = 10.0) -> bool:
@@ -76,13 +77,16 @@ def test_after_a_restart_a_lease_someone_else_took_is_named_and_resume_takes_it_
     assert spot.state is BridgeState.READY and fake_owner_is_us(fake_spot) and fake_spot.motors_on
 
 
-def test_a_restart_that_refuses_our_password_says_to_check_the_credentials(fake_spot, spot):
+def test_a_restart_that_refuses_our_password_says_to_check_the_credentials(fake_spot, test_ca, kitchen):
+    robot = SpotRobot(kitchen, settings_for(fake_spot, test_ca, recovery_period=0.3))
+    robot.connect()
     fake_spot.restart(password="changed-on-the-robot")
-    assert _paused_with(spot, "SPOT_PASSWORD")
+    assert _paused_with(robot, "SPOT_PASSWORD")
     logins = fake_spot.calls_from("legs").count("GetAuthToken")
-    time.sleep(2.5)  # more than the recovery period: no retry, the operator must fix it
+    time.sleep(1.0)  # several recovery periods: no retry, the operator must fix it
     assert fake_spot.calls_from("legs").count("GetAuthToken") == logins
-    assert not spot.health().connected and not spot.health().has_lease
+    assert not robot.health().connected and not robot.health().has_lease
+    robot.close()
 
 
 def test_an_expired_token_is_renewed_without_stopping(fake_spot, spot):
