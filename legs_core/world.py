@@ -119,15 +119,6 @@ class World:
         ref = self.object(object_id)
         return [o for o in self.objects if o.category == ref.category and o.attributes == ref.attributes]
 
-    def detectable(self, kappa: Mapping[str, float] | None = None) -> list[SceneObject]:
-        """The objects a LOOK's detector fires on, given the words' kappa per object id: the
-        look-alikes of the object the words match best, as an open-vocabulary detector prompted with
-        what was said would; every object when nothing was said, for then the robot does not know
-        what kind of thing it is sent for."""
-        if not kappa:
-            return list(self.objects)
-        return self.lookalikes(max(kappa, key=kappa.__getitem__))
-
     def height_map(self) -> np.ndarray:
         """(H, W) height in metres of the surface an object in the cell would stand on, from the
         known map: the top of the furniture there, else the floor. Object heights are not used:
