@@ -55,7 +55,6 @@ class SceneObject:
         return " ".join([*self.attributes.values(), self.category])
 
 
-
 @dataclass(frozen=True)
 class Landmark:
     """A named part of the static map, known to the robot: furniture that objects stand on
