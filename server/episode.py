@@ -86,6 +86,7 @@ class Episode:
     outcome: FrameOutcome | None = None  # what the robot did with the last primitive asked of it
     look: LookResult | None = None
     detections: tuple[FrameDetection, ...] = ()
+    seen: dict[int, str] = field(default_factory=dict)  # cell -> object id of the sought objects detected
     found: FrameFound | None = None
     history: tuple[HistoryPoint, ...] = ()
     error: str | None = None
@@ -155,13 +156,12 @@ class Episode:
         earlier = self.history[:-1] if self.history and self.history[-1].step == self.step else self.history
         self.history = (*earlier, point)
 
-    def carried(self) -> Carried:
-        """What the next episode of a continuous search keeps: the person's input and evidence, with
-        the input event that records it (none when there is no evidence to keep)."""
-        kept = {m: self.state.evidence[m] for m in ("gesture", "language") if m in self.state.evidence}
-        note = {"modality": "carried over", "from_recording": self.recording, "modalities": sorted(kept)}
+    def carried(self, evidence: dict[str, np.ndarray]) -> Carried:
+        """What the next episode of a continuous search keeps: the person's input, its `evidence`
+        (from what the robot knows before it looks), and the input event that records it."""
+        note = {"modality": "carried over", "from_recording": self.recording, "modalities": sorted(evidence)}
         note["instruction"] = joined(self.human.instructions)
-        return Carried(self.human, kept, (Event("input", note),) if kept else ())
+        return Carried(self.human, evidence, (Event("input", note),) if evidence else ())
 
     def visible_history(self, reveal: bool) -> tuple[HistoryPoint, ...]:
         """The chart points; the target's belief only when revealed."""

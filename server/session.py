@@ -38,12 +38,12 @@ from legs_core.world import World
 from robot_bridge import CameraFrame
 
 from .episode import Carried, Episode, HumanInput, Mode, check_mode
-from .frame import Published, cone_json, scene_json
-from .grounding import Grounding, gesture_layer, language_layer
+from .frame import Published, cone_json, joined, scene_json
+from .grounding import Grounding, gesture_layer
 from .recording import Event, Recorder
 from .robot_link import RobotFactory, RobotLink
 from .settings import CHOICES, ENGINE, LoopSettings, SessionError
-from .steps import StepResult, act, ground, observe_human, recentre
+from .steps import StepResult, act, ground, hear, human_layers, recentre
 from .stream import Publisher
 from .workers import AgentThread, RecorderThread
 
@@ -71,7 +71,7 @@ class Session:
         self.settings = settings or LoopSettings()
         self.perception = perception or PerceptionSettings.from_env()
         self.robot_kind, self.recorder = robot_kind, recorder
-        self.model = PlanningModel.build(world, config)
+        self.model = PlanningModel.build(world.static_view(), config)  # the agent never sees the objects
         self._robot = RobotLink(robot_factory, robot_kind, self._background)
         self._perception_pool = perception_pool
         self._agents, self._recorder = AgentThread(), RecorderThread(recorder)
@@ -94,7 +94,7 @@ class Session:
     async def open(self) -> None:
         """Connect the robot, start a recording and the background loop."""
         async with self._act_lock:
-            await self._connect(self.world)
+            await self._robot.connect(self.world)
             await self._begin()
         self._tasks.add(asyncio.create_task(self._run(), name="legs-session-loop"))
 
@@ -142,8 +142,10 @@ class Session:
         """A new episode (and a new recording): fresh agent and, for a sim or a new scene, robot."""
         self._halt()
         async with self._act_lock:
+            if world is not None and world is not self.world:  # a new scene: the agent's new map
+                self.world, self.model = world, PlanningModel.build(world.static_view(), self.config)
             if world is not None or self.robot_kind == "sim":
-                await self._connect(world or self.world)
+                await self._robot.connect(self.world)
             await self._begin()
 
     async def command(self, action: Action) -> None:
@@ -169,7 +171,8 @@ class Session:
             old, self.settings = self.settings, settings
             if engine:
                 self.config = self.config.replace(**engine)
-                self.model = PlanningModel.build(self.world, self.config, sensor=self.model.sensor)
+                known = self.world.static_view()
+                self.model = PlanningModel.build(known, self.config, sensor=self.model.sensor)
             if engine or settings.rebuilds(old):
                 model, ep = self.model, self.episode
                 _, ep.state = await self._agents.call(
@@ -178,27 +181,29 @@ class Session:
             await self._control("configure", {**changes, **engine})
 
     async def instruct(self, text: str, mode: Mode = "replace") -> Grounding:
-        """A typed or transcribed instruction that replaces the ones in effect (or, `mode="add"`,
-        joins them): kappa per scene object and per Set-of-Marks mark of the robot's latest camera
-        frames -> kappa per cell -> Eq. 5 -> the belief."""
+        """A typed or transcribed instruction that replaces the ones in effect or (`mode="add"`)
+        joins them: the words in effect are grounded together (kappa per scene object and per
+        Set-of-Marks mark of the robot's latest camera frames) and replace the words before them;
+        the marks' cells -> Eq. 5 -> the belief now, each object's kappa when it is detected."""
         check_mode(mode)
-        world, config, pool = self.world, self.config, self._perception_pool
+        ep, world, known = self.episode, self.world, self.world.static_view()
+        words = joined((*ep.human.instructions, text) if mode == "add" else (text,)) or text
         grounding, look = await ground(
-            world, text, self._robot, pool, self.settings.use_embeddings, self.perception
+            world, words, self._robot, self._perception_pool, self.settings.use_embeddings, self.perception
         )
-        self.episode.look = self.episode.look or look  # for the viewers; not a LOOK observation
+        ep.look, config = ep.look or look, self.config  # for the viewers; not a LOOK observation
         await self._human(
-            lambda a: observe_human(a, mode, language=language_layer(world, grounding, config)),
+            lambda a: hear(a, known, grounding, ep.seen, config),
             lambda human: human.instructed(text, grounding, mode),
-            {"modality": "language", "mode": mode, "text": text, **grounding.to_json()},
+            {"modality": "language", "mode": mode, "text": text, "words": words, **grounding.to_json()},
         )
         return grounding
 
     async def point(self, cone: GestureCone, source: str) -> None:
         """A pointing gesture (a cone in the map frame) that replaces the last -> Eq. 6 -> the belief."""
-        world = self.world
+        known = self.world.static_view()
         await self._human(
-            lambda a: observe_human(a, "replace", gesture=gesture_layer(world, cone)),
+            lambda a: a.replace_human(gesture=gesture_layer(known, cone)),
             lambda human: replace(human, cone=cone),
             {"modality": "gesture", "source": source, **cone_json(cone)},
         )
@@ -229,15 +234,15 @@ class Session:
             started = time.perf_counter()
             try:
                 await self._step(from_loop=True)
+                elapsed = time.perf_counter() - started
+                self.step_seconds.append(elapsed)
+                self.loop_steps += 1
+                await asyncio.sleep(max(0.0, self.settings.step_interval_s - elapsed))
+                if self.episode.status == "done" and self.settings.continuous and self._running.is_set():
+                    await self._continue_after_find()
             except Exception as exc:  # keep the loop alive; show the operator what happened
                 _LOG.exception("session step failed")
                 await self._fail(f"step failed: {exc}")
-            elapsed = time.perf_counter() - started
-            self.step_seconds.append(elapsed)
-            self.loop_steps += 1
-            await asyncio.sleep(max(0.0, self.settings.step_interval_s - elapsed))
-            if self.episode.status == "done" and self.settings.continuous and self._running.is_set():
-                await self._continue_after_find()
 
     async def _continue_after_find(self) -> None:
         """The same search again from the start: a new episode that keeps the human's input."""
@@ -247,8 +252,8 @@ class Session:
             if not self._running.is_set() or old.status != "done":
                 return  # paused, or reset meanwhile
             if self.robot_kind == "sim":
-                await self._connect(self.world)
-            await self._begin(old.carried())
+                await self._robot.connect(self.world)
+            await self._begin(old.carried(human_layers(self.world.static_view(), old.human, self.config)))
 
     async def _human(
         self,
@@ -291,12 +296,6 @@ class Session:
             self._halt()
         await self._publish(*result.events)
         return result
-
-    async def _connect(self, world: World) -> None:
-        """A new robot for `world`, which becomes the session's."""
-        if world is not self.world:
-            self.world, self.model = world, PlanningModel.build(world, self.config)
-        await self._robot.connect(world)
 
     async def _begin(self, carried: Carried | None = None) -> None:
         """A new episode, built completely (its recording, its agent with any `carried` evidence,

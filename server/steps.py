@@ -10,20 +10,24 @@ on the agent goes through the agent thread; the caller holds the session's act l
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from legs_core.agent import SearchAgent
+from legs_core.config import LegsConfig
 from legs_core.domain import Action, pack_pose
+from legs_core.observation import language_loglik
+from legs_core.perception.grounding import kappa_by_cell
 from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import Pose, World
 from robot_bridge import LookResult, Outcome, PrimitiveResult, RobotError
 
-from .episode import Episode, Mode
+from .episode import Episode, HumanInput
 from .frame import FrameDetection, FrameOutcome, FramePlan, detection, found
-from .grounding import Grounding, ground_instruction
+from .grounding import Grounding, gesture_layer, ground_instruction
 from .recording import Event
 from .robot_link import RobotLink
 from .settings import SessionError
@@ -53,8 +57,15 @@ async def act(ep: Episode, action: Action, world: World, robot: RobotLink, agent
     if action == Action.LOOK:
         look = await robot.look()
         detections, cells = look_detections(world, look, ep.human.grounding)
-        _, ep.state = await agents.call(ep.agent, lambda a: a.update(action, a.observe_look(pose, cells)))
+        seen = {
+            world.cell_index(*d.cell): d.object_id for d in detections if d.sought and d.cell and d.object_id
+        }
+        kappa = words_at(ep.human.grounding, seen)  # the words reach the belief at detection (Eq. 5)
+        _, ep.state = await agents.call(
+            ep.agent, lambda a: a.update(action, a.observe_look(pose, cells, kappa))
+        )
         ep.look, ep.detections = look, detections
+        ep.seen.update(seen)
         events = [attempt, look_event(detections, cells)]
     else:
         cell, ep.state = await agents.call(ep.agent, lambda a: find(a, pose))
@@ -115,12 +126,42 @@ async def ground(
     return (grounding if problem is None else replace(grounding, mark_error=problem)), look
 
 
-def observe_human(agent: SearchAgent, mode: Mode, **logliks: np.ndarray) -> None:
-    """Human evidence that joins what the person said or showed (`add`) or replaces it (Eq. 1, 3)."""
-    if mode == "add":
-        agent.observe_human(**logliks)
-    else:
-        agent.replace_human(**logliks)
+def hear(
+    agent: SearchAgent, known: World, grounding: Grounding, seen: Mapping[int, str], cfg: LegsConfig
+) -> None:
+    """The words in effect into the agent, replacing the words before them: their marks now
+    (`seen_language`), and their kappa for the objects detected so far (`seen`: cell -> object id)."""
+    agent.replace_human(words_at(grounding, seen), language=seen_language(known, grounding, cfg))
+
+
+def human_layers(known: World, human: HumanInput, cfg: LegsConfig) -> dict[str, np.ndarray]:
+    """The log-likelihood maps of what the person gave, from what the robot knows before it looks
+    (`known`: the map without objects): the cone at the floor and furniture tops (Eq. 6) and the
+    words' Set-of-Marks marks on its own camera frames (`seen_language`)."""
+    layers = {} if human.cone is None else {"gesture": gesture_layer(known, human.cone)}
+    if human.grounding is not None:
+        layers["language"] = seen_language(known, human.grounding, cfg)
+    return layers
+
+
+def seen_language(known: World, grounding: Grounding, cfg: LegsConfig) -> np.ndarray:
+    """(H, W) log P_l of Eq. 5 at instruction time, relative to `unseen_kappa`: at the cells under
+    the Set-of-Marks marks of the robot's camera frames (seen, so evidence now), zero elsewhere.
+    The scene objects' kappa reaches the belief when a LOOK detects them (`act`)."""
+    lang = cfg.language
+    cells, scores = np.array([m.cell for m in grounding.marks]), np.array([m.kappa for m in grounding.marks])
+    kappa = np.full(known.n_cells, lang.unseen_kappa)
+    for cell, k in kappa_by_cell(cells, scores).items():
+        kappa[cell] = k
+    unseen = language_loglik(np.array(lang.unseen_kappa), lang)
+    return (language_loglik(kappa, lang) - unseen).reshape(known.shape)
+
+
+def words_at(grounding: Grounding | None, seen: Mapping[int, str]) -> dict[int, float] | None:
+    """The words' kappa for the objects detected at cells `seen` (cell -> object id); None without words."""
+    if grounding is None:
+        return None
+    return {cell: grounding.kappa[oid] for cell, oid in seen.items() if oid in grounding.kappa}
 
 
 def find(agent: SearchAgent, pose: int) -> int:

@@ -110,19 +110,22 @@ def test_session_state_hides_the_target_until_revealed(client):
     assert 0 < state["frame"]["target_belief"] < 1
 
 
-def test_instruction_moves_belief_onto_the_three_red_cups(client):
-    uniform = belief(frame(client))
+def test_the_words_reach_the_belief_at_the_red_cup_the_robot_detects(client):
     response = client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
     assert response.status_code == 200
     body = response.json()
     assert body["grounder"].startswith("lexical fallback")
     assert body["kappa"]["cup_window"] == body["kappa"]["cup_table"] == body["kappa"]["cup_floor"] == 1.0
     assert body["kappa"]["bottle"] < 0.5
-    after = belief(frame(client))
-    for x, y in [(8, 8), (2, 5), (7, 2)]:
-        assert after[y, x] > 1.5 * uniform[y, x]  # Eq. 5: 0.9 vs the background 0.5
-    assert after[7, 6] < uniform[7, 6]  # the green bottle
-    assert frame(client)["instruction"] == "the red cup"
+    words = belief(frame(client))
+    # nothing from the hidden object map: the cup by the window and the bottle, both unseen, are alike
+    assert words[8, 8] == pytest.approx(words[7, 6], rel=0.01)
+    client.post("/api/robot/look", headers=AUTH)  # sees the floor cup (7, 2) and the book (1, 1)
+    f = frame(client)
+    language = dequantise(f["layers"]["language"], 1.0).reshape(f["shape"])
+    assert language[2, 7] == language.max() > language[1, 1]  # Eq. 5 at detection: kappa 1.0 vs 0.0
+    assert language[8, 8] == pytest.approx(language[7, 6])  # still unseen: no words there yet
+    assert belief(f)[2, 7] == belief(f).max() and f["instruction"] == "the red cup"
 
 
 @pytest.mark.parametrize(
@@ -194,6 +197,7 @@ def test_search_runs_to_find(client):
 
 def test_settings_change_live_and_weights_rebuild_the_belief(client):
     client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+    client.post("/api/robot/look", headers=AUTH)  # the words reach the belief at the cup it sees
     informed = frame(client)["entropy"]
     response = client.patch(
         "/api/session/settings",
@@ -210,9 +214,12 @@ def test_settings_change_live_and_weights_rebuild_the_belief(client):
     assert body["config"]["fusion"]["w_l"] == 0.0 and body["config"]["planner"]["num_sims"] == 300
     assert body["settings"]["solver"] == "heuristic" and body["settings"]["layer"] == "language"
     f = frame(client)
-    assert f["entropy"] == pytest.approx(np.log(93))  # uniform again: the language evidence no longer counts
-    assert informed < np.log(93) - 0.01
     assert f["solver"] == "heuristic" and f["layer"] == "language"
+    assert abs(f["entropy"] - informed) > 0.01  # the language evidence no longer counts
+    client.post("/api/session/control", json={"action": "reset"}, headers=AUTH)
+    client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+    client.post("/api/robot/look", headers=AUTH)  # the same search with w_l = 0 from the start
+    assert frame(client)["entropy"] == pytest.approx(f["entropy"], abs=1e-6)
     client.patch("/api/session/settings", json={"weights": {"w_l": 1.0}}, headers=AUTH)
     assert frame(client)["entropy"] == pytest.approx(informed, abs=1e-6)
 

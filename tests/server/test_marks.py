@@ -93,6 +93,7 @@ def test_a_failing_vlm_leaves_the_objects_kappa_and_says_why(
         assert body["kappa"]["cup_floor"] == body["kappa"]["cup_window"] == 1.0
         marks = body["marks"]
         assert marks["grounder"] == "chat" and marks["marks"] == [] and message in marks["error"]
+        client.post("/api/robot/look", headers=AUTH)  # the objects' kappa applies as they are seen
         after = frame(client)
         assert after["instruction"] == "the red cup" and "language" in after["layers"]
         assert after["max_cell"] in RED_CUPS

@@ -24,7 +24,14 @@ def _belief(f: dict) -> np.ndarray:
     return dequantise(f["belief"], f["belief_peak"])
 
 
+def _look(client) -> dict:
+    """A LOOK from the start, facing +x: the robot sees the floor cup (7, 2) and the book (1, 1)."""
+    assert client.post("/api/robot/look", headers=AUTH).status_code == 200
+    return frame(client)
+
+
 def test_the_same_instruction_five_times_counts_once(client):
+    _look(client)
     once = _instruct(client, "the red cup")
     for _ in range(4):
         again = _instruct(client, "the red cup")
@@ -34,19 +41,21 @@ def test_the_same_instruction_five_times_counts_once(client):
 
 
 def test_a_new_instruction_replaces_the_last_and_add_keeps_both(client):
-    bottle = _instruct(client, "the green bottle")
+    _look(client)
+    book = _instruct(client, "the book")  # words after the LOOK score what it saw
     client.post("/api/session/control", json={"action": "reset"}, headers=AUTH)
+    _look(client)
     cup = _instruct(client, "the red cup")
-    replaced = _instruct(client, "the green bottle")  # the cup's words no longer count
-    assert replaced["instructions"] == ["the green bottle"]
-    assert np.allclose(_belief(replaced), _belief(bottle), atol=2 / 255)
-    both = _instruct(client, "the red cup", mode="add")
-    assert both["instructions"] == ["the green bottle", "the red cup"]
-    assert both["instruction"] == "the green bottle; the red cup"
-    assert not np.allclose(_belief(both), _belief(cup), atol=2 / 255)
-    assert not np.allclose(_belief(both), _belief(bottle), atol=2 / 255)
+    assert _belief(cup)[27] == _belief(cup).max() > _belief(cup)[11]
+    replaced = _instruct(client, "the book")  # the cup's words no longer count
+    assert replaced["instructions"] == ["the book"]
+    assert np.allclose(_belief(replaced), _belief(book), atol=2 / 255)
+    both = _instruct(client, "the red cup", mode="add")  # grounded together: both objects match
+    assert both["instructions"] == ["the book", "the red cup"]
+    assert both["instruction"] == "the book; the red cup"
+    assert _belief(both)[27] > _belief(replaced)[27] and _belief(both)[11] > _belief(cup)[11]
     with pytest.raises(ValueError, match="mode"):
-        _instruct(client, "the book", mode="stack")
+        _instruct(client, "the bottle", mode="stack")
 
 
 def test_after_find_the_frame_says_what_was_found_and_right_or_wrong_only_when_revealed(client):

@@ -16,18 +16,20 @@ def _belief(frame: dict) -> np.ndarray:
     return dequantise(frame["belief"], frame["belief_peak"]).reshape(frame["shape"])
 
 
-def test_websocket_sees_the_belief_change_after_an_instruction(client):
+def test_websocket_sees_the_belief_change_after_an_instruction_and_a_look(client):
     with client.websocket_connect("/ws/stream") as ws:
         first = json.loads(ws.receive_text())  # the latest frame, at once
         assert first["type"] == "frame" and first["shape"] == [10, 10] and first["instruction"] is None
         assert client.get("/healthz").json()["viewers"] == 1
         client.post("/api/instruction", json={"text": "the red cup"}, headers=AUTH)
+        client.post("/api/robot/look", headers=AUTH)
         changed = json.loads(ws.receive_text())
-        while changed["instruction"] is None:
+        while changed["action"] != "LOOK":
             changed = json.loads(ws.receive_text())
     before, after = _belief(first), _belief(changed)
-    assert after[8, 8] > 1.5 * before[8, 8]  # the cup by the window
-    assert after[7, 6] < before[7, 6]  # the green bottle
+    assert after[2, 7] > 1.5 * before[2, 7]  # the floor cup it saw
+    assert after[1, 1] < before[1, 1]  # the book beside it: seen, and not a cup
+    assert changed["instruction"] == "the red cup"
     assert changed["entropy"] < first["entropy"] and "language" in changed["layers"]
     assert set(changed) >= {
         "step",
