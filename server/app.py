@@ -219,7 +219,7 @@ def _add_pages(app: FastAPI) -> None:
         "/api/login",
         tags=["auth"],
         summary="Log in with the operator token; sets a cookie and gives the CSRF value",
-        responses=errors(401, 403, 422),
+        responses=errors(400, 401, 403, 422),
     )
     async def login(body: Login, request: Request, response: Response) -> AuthState:
         if not token_ok(request, body.token):

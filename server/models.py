@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints, field_vali
 LABEL_PATTERN = r"^[\w][\w .'()-]*$"
 Label = Annotated[str, StringConstraints(min_length=1, max_length=64, pattern=LABEL_PATTERN)]
 MAX_ID = 2**63 - 1  # SQLite's INTEGER range
-Metres = Annotated[float, Field(ge=-1000.0, le=1000.0, allow_inf_nan=False)]
+Metres = Annotated[float, Field(ge=-1000.0, le=1000.0, allow_inf_nan=False, strict=True)]
 
 
 class _Strict(BaseModel):
@@ -91,7 +91,9 @@ class Ray(_Strict):
     direction: tuple[Metres, Metres] = Field(
         description="from origin to the pointed-at spot (dx, dy), metres; the ray aims at what stands there"
     )
-    wrist_height: float = Field(1.3, gt=0.0, le=3.0, description="height of the pointing hand, metres")
+    wrist_height: float = Field(
+        1.3, gt=0.0, le=3.0, strict=True, description="height of the pointing hand, metres"
+    )
 
     @field_validator("direction")
     @classmethod
@@ -112,16 +114,16 @@ class Control(_Strict):
 
 
 class Weights(_Strict):
-    w_v: float | None = Field(None, ge=0.0, le=10.0)
-    w_g: float | None = Field(None, ge=0.0, le=10.0)
-    w_l: float | None = Field(None, ge=0.0, le=10.0)
+    w_v: float | None = Field(None, ge=0.0, le=10.0, strict=True)
+    w_g: float | None = Field(None, ge=0.0, le=10.0, strict=True)
+    w_l: float | None = Field(None, ge=0.0, le=10.0, strict=True)
 
 
 class Budget(_Strict):
-    num_sims: int | None = Field(None, ge=1, le=1_000_000)
-    time_budget_s: float | None = Field(None, ge=0.0, le=30.0)
-    max_depth: int | None = Field(None, ge=1, le=200)
-    exploration: float | None = Field(None, ge=0.0, le=1e6, description="UCB1's c")
+    num_sims: int | None = Field(None, ge=1, le=1_000_000, strict=True)
+    time_budget_s: float | None = Field(None, ge=0.0, le=30.0, strict=True)
+    max_depth: int | None = Field(None, ge=1, le=200, strict=True)
+    exploration: float | None = Field(None, ge=0.0, le=1e6, strict=True, description="UCB1's c")
 
 
 class SettingsPatch(_Strict):
@@ -131,12 +133,12 @@ class SettingsPatch(_Strict):
     belief: Literal["histogram", "particles"] | None = None
     weights: Weights | None = None
     planner: Budget | None = None
-    step_interval_s: float | None = Field(None, ge=0.0, le=10.0)
-    continuous: bool | None = None
-    pause_after_find_s: float | None = Field(None, ge=0.0, le=60.0)
-    reveal_target: bool | None = None
+    step_interval_s: float | None = Field(None, ge=0.0, le=10.0, strict=True)
+    continuous: bool | None = Field(None, strict=True)
+    pause_after_find_s: float | None = Field(None, ge=0.0, le=60.0, strict=True)
+    reveal_target: bool | None = Field(None, strict=True)
     layer: Literal["belief", "vision", "gesture", "language"] | None = None
-    use_embeddings: bool | None = None
+    use_embeddings: bool | None = Field(None, strict=True)
 
     def changes(self) -> dict[str, Any]:
         """The patch as Session.configure expects it: engine groups under their config names."""

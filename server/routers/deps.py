@@ -16,6 +16,7 @@ RecordingId = Annotated[
 ]
 
 _MEANING = {
+    400: "the body could not be parsed (not JSON, or broken multipart)",
     401: "operator token missing or wrong",
     403: "refused: a cross-site request, or the login cookie without its CSRF header",
     404: "no such thing",
@@ -32,7 +33,7 @@ def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
     return {code: {"model": ErrorOut, "description": _MEANING[code]} for code in codes}
 
 
-OPERATOR_ERRORS = errors(401, 403, 409, 422)
+OPERATOR_ERRORS = errors(400, 401, 403, 409, 422)
 
 
 def get_session(request: Request) -> Session:
