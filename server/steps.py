@@ -145,16 +145,17 @@ def human_layers(known: World, human: HumanInput, cfg: LegsConfig) -> dict[str, 
 
 
 def seen_language(known: World, grounding: Grounding, cfg: LegsConfig) -> np.ndarray:
-    """(H, W) log P_l of Eq. 5 at instruction time, relative to `unseen_kappa`: at the cells under
-    the Set-of-Marks marks of the robot's camera frames (seen, so evidence now), zero elsewhere.
-    The scene objects' kappa reaches the belief when a LOOK detects them (`act`)."""
+    """(H, W) log P_l of Eq. 5 at instruction time at the cells under the Set-of-Marks marks of the
+    robot's camera frames (seen, so evidence now), relative to the `background_kappa` that Eq. 5's
+    kappa map gives a cell no mark covers; zero elsewhere. The scene objects' kappa reaches the
+    belief when a LOOK detects them (`act`)."""
     lang = cfg.language
     cells, scores = np.array([m.cell for m in grounding.marks]), np.array([m.kappa for m in grounding.marks])
-    kappa = np.full(known.n_cells, lang.unseen_kappa)
+    kappa = np.full(known.n_cells, lang.background_kappa)
     for cell, k in kappa_by_cell(cells, scores).items():
         kappa[cell] = k
-    unseen = language_loglik(np.array(lang.unseen_kappa), lang)
-    return (language_loglik(kappa, lang) - unseen).reshape(known.shape)
+    background = language_loglik(np.array(lang.background_kappa), lang)
+    return (language_loglik(kappa, lang) - background).reshape(known.shape)
 
 
 def words_at(grounding: Grounding | None, seen: Mapping[int, str]) -> dict[int, float] | None:
