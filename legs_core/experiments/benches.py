@@ -233,8 +233,9 @@ def solvers_reference(
         f"(seed {run.seed}). pomdp_py 'uniform' is its RandomRollout; the others use our rollout.",
         ["Solver", "Budget per step", "Success", "Steps", "Time [s]", "Success 95% (Wilson)"],
         body,
-        checks,
+        [],
         run,
+        aims=checks,  # ours, not the paper's: ticked as each says, not by a paired interval
     )
     return text, rows
 
