@@ -196,16 +196,16 @@ function upload(path, file, done) {
   return call("POST", path, form, done);
 }
 
-const MATCHING = 0.5; // a mark matches when its kappa is at least this fraction of the best mark's
-
-/** kappa per scene object, then the Set-of-Marks marks that match (at most 5), or why there are none. */
+/** kappa per scene object, then the Set-of-Marks marks that match the words (kappa at least
+ * MATCHING_KAPPA_FRACTION of the best, at most MAX_MATCHING_MARKS: frame.js, the rule of the 3D
+ * view's camera panel), or why there are none. */
 function showKappa(g) {
   const pills = Object.entries(g.kappa).map(([id, k]) => [`${id} ${k.toFixed(2)}`, g.grounder]);
   if (g.marks) {
     const where = `Set-of-Marks (${g.marks.grounder})`;
     const onMap = g.marks.marks.filter((m) => m.cell >= 0).sort((a, b) => b.kappa - a.kappa);
     const best = onMap.length ? onMap[0].kappa : 0;
-    onMap.filter((m) => best > 0 && m.kappa >= MATCHING * best).slice(0, 5)
+    onMap.filter((m) => best > 0 && m.kappa >= MATCHING_KAPPA_FRACTION * best).slice(0, MAX_MATCHING_MARKS)
       .forEach((m) => pills.push([`mark ${m.mark} · cell ${m.cell} ${m.kappa.toFixed(2)}`, `${where}, ${m.source}`]));
     if (g.marks.error) pills.push([`marks failed: ${g.marks.error}`, where]);
   }

@@ -216,12 +216,15 @@ def test_instructions_replace_unless_added_and_spaces_are_refused(served: str, c
         return float(page.evaluate("() => map.frame.max_belief"))
 
     once = send("the red cup", "#send", 1)
+    alone = page.evaluate("() => map.frame.belief")
     again = send("the red cup", "#send", 1)  # replaces: the same belief, not twice the evidence
-    assert again == pytest.approx(once, rel=1e-6)
-    both = send("the red cup", "#add", 2)  # an explicit add keeps both
-    assert both > 1.2 * once
-    assert page.inner_text("#instruction-shown").startswith("“the red cup” + “the red cup”")
+    assert again == pytest.approx(once, rel=1e-6) and page.evaluate("() => map.frame.belief") == alone
+    send("by the window", "#add", 2)  # an explicit add keeps both, grounded together
+    assert page.evaluate("() => map.frame.instructions") == ["the red cup", "by the window"]
+    assert page.evaluate("() => map.frame.belief") != alone
+    assert page.inner_text("#instruction-shown").startswith("“the red cup” + “by the window”")
     page.locator("aside").screenshot(path=str(ARTIFACTS / "instruction-add.png"))
+    assert send("the red cup", "#send", 1) == pytest.approx(once, rel=1e-6)  # and a new one replaces both
     _clean(page)
 
 
@@ -254,15 +257,15 @@ def test_after_find_a_banner_says_what_was_found_and_run_is_off(served: str, con
 
 def test_labels_stay_readable_on_pale_yellow_cells_and_marks_are_few(served: str, context: Any):
     page = _console(context, served)
-    page.fill("#instruction", "the red cup by the window")
+    page.fill("#instruction", "the red cup")
     page.click("#send")
     page.wait_for_function("() => map.frame.instruction !== null")
     page.click("#layer-tabs button[data-layer=language]")
-    # the label under cup_window, on its own (bright) cell: white text needs a dark outline there
+    # the label under the object on the palest cell: white text needs a dark outline there
     contrast = page.evaluate(
-        """() => {
-        const o = map.scene.objects.find((o) => o.id === "cup_window"), c = map.cellPx;
-        const cs = map.scene.cell_size, [px, py] = map.px((o.cell[0] + 0.5) * cs, (o.cell[1] + 0.5) * cs);
+        """() => map.scene.objects.map((o) => {
+        const c = map.cellPx, cs = map.scene.cell_size;
+        const [px, py] = map.px((o.cell[0] + 0.5) * cs, (o.cell[1] + 0.5) * cs);
         const cell = map.ctx.getImageData(px - c / 2 + 2, py - c / 2 + 2, 1, 1).data;
         const d = map.ctx.getImageData(px - c / 2, py + c * 0.2, c, c * 0.28).data;
         let dark = 0, light = 0;
@@ -270,8 +273,8 @@ def test_labels_stay_readable_on_pale_yellow_cells_and_marks_are_few(served: str
           const lum = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
           if (lum < 60) dark++; else if (lum > 235) light++;
         }
-        return { cell: 0.2126 * cell[0] + 0.7152 * cell[1] + 0.0722 * cell[2], dark, light };
-    }"""
+        return { id: o.id, cell: 0.2126 * cell[0] + 0.7152 * cell[1] + 0.0722 * cell[2], dark, light };
+    }).sort((a, b) => b.cell - a.cell)[0]"""
     )
     assert contrast["cell"] > 180, contrast  # a pale cell, where white alone vanished
     assert contrast["dark"] > 20 and contrast["light"] > 20, contrast
