@@ -190,22 +190,22 @@ def test_builtin_scene_names_are_validated(client):
     assert response.status_code == 422 and response.json()["detail"].startswith("name:")
 
 
-def _png_header(width: int, height: int) -> bytes:
-    """A PNG whose header declares width x height (1-bit grey) and whose pixels are missing."""
+def _png(width: int, height: int) -> bytes:
+    """A real 1-bit grey PNG of width x height black pixels: a few KB that decode to width * height
+    pixels (15000 x 15000: 27 KB, as in the issue)."""
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
     ihdr = struct.pack(">IIBBBBB", width, height, 1, 0, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b"")
-    )
+    rows = zlib.compress(bytes((width + 7) // 8 + 1) * height, 9)  # filter byte 0, then the bits
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", rows) + chunk(b"IEND", b"")
 
 
 @pytest.mark.parametrize("side", [10_000, 15_000])
 def test_an_image_that_declares_too_many_pixels_is_413_before_decoding(client, side):
     response = client.post(
-        "/api/gesture/image", files={"file": ("bomb.png", _png_header(side, side), "image/png")}, headers=AUTH
+        "/api/gesture/image", files={"file": ("bomb.png", _png(side, side), "image/png")}, headers=AUTH
     )
     assert response.status_code == 413
     assert f"{MAX_IMAGE_PIXELS:,}" in response.json()["detail"]
