@@ -33,10 +33,11 @@ class Login(_Strict):
 class AuthState(BaseModel):
     operator: bool
     csrf: str | None = Field(
-        None, description="send as X-CSRF-Token with every mutation that relies on the login cookie"
+        default=None, description="send as X-CSRF-Token with every mutation that relies on the login cookie"
     )
     token_refused: bool = Field(
-        False, description="a login cookie came with a token this server no longer accepts (log in again)"
+        default=False,
+        description="a login cookie came with a token this server no longer accepts (log in again)",
     )
 
 
