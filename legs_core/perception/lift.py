@@ -118,7 +118,9 @@ def body_forward(points: np.ndarray, up: np.ndarray) -> np.ndarray:
     return unit(forward)
 
 
-def place_on_ray(origin: np.ndarray, ray: np.ndarray, length: np.ndarray, prefer: np.ndarray) -> np.ndarray:
+def place_on_ray(
+    origin: np.ndarray, ray: np.ndarray, length: np.ndarray | float, prefer: np.ndarray
+) -> np.ndarray:
     """Points on the unit `ray` through the camera centre at `length` from `origin` (Taylor 2000):
     |t ray - origin| = length, the root whose segment from `origin` points more along `prefer`.
     Broadcasts over leading axes of `origin` and `length`; a segment that cannot reach its length's
@@ -205,10 +207,11 @@ def perturbed_arms(
             z = lifted.points[index, 2] * (1.0 + rng.normal(0.0, settings.depth_sd, n))
             copies[:, index] = rays[:, index] * (z / rays[:, index, 2])[:, None]
         return copies
-    lengths = tuple(
+    upper, fore = (
         ratio * lifted.stature_m * (1.0 + rng.normal(0.0, settings.length_sd, n))
         for ratio in (UPPER_ARM_RATIO, FOREARM_RATIO)
     )
+    lengths: tuple[np.ndarray | float, np.ndarray | float] = (upper, fore)
     elbow_at, wrist_at = rebuild_arm(lifted.points, skeleton, rays, side, lengths, lifted.forward)
     copies[:, elbow], copies[:, wrist] = elbow_at, wrist_at
     return copies

@@ -203,6 +203,8 @@ class PoseEstimator:
         import mediapipe as mp
 
         frame = _check_rgb(rgb)
+        if self._landmarker is None:
+            raise PoseError("the pose estimator is closed")
         with self._lock, quiet_native_logs():
             result = self._landmarker.detect(mp.Image(image_format=mp.ImageFormat.SRGB, data=frame))
         if not result.pose_landmarks:
