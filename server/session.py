@@ -70,7 +70,7 @@ class Session:
         self.world, self.config = world, config
         self.settings = settings or LoopSettings()
         self.perception = perception or PerceptionSettings.from_env()
-        self.robot_kind, self.recorder = robot_kind, recorder
+        self.robot_kind = robot_kind
         self.model = PlanningModel.build(world.static_view(), config)  # the agent never sees the objects
         self._robot = RobotLink(robot_factory, robot_kind, self._background)
         self._perception_pool = perception_pool
