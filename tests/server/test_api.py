@@ -172,7 +172,10 @@ def test_control_start_pause_step_reset(client):
         == "running"
     )
     assert client.post("/api/session/control", json={"action": "step"}, headers=AUTH).status_code == 409
-    time.sleep(0.3)
+    deadline = time.time() + 20  # the loop steps on its own (slowly on a loaded machine)
+    while frame(client)["step"] < 2 and frame(client)["status"] == "running":
+        assert time.time() < deadline, "the loop took no step by itself"
+        time.sleep(0.05)
     paused = client.post("/api/session/control", json={"action": "pause"}, headers=AUTH).json()
     assert paused["status"] in ("paused", "done") and paused["step"] > 1
     recording = frame(client)["recording"]
