@@ -33,7 +33,7 @@ from .frame import (
     joined,
     marks,
 )
-from .grounding import Grounding
+from .grounding import InstructionGrounding
 from .recording import Event
 from .settings import LoopSettings
 from .stream import likelihood_layer, quantise
@@ -54,10 +54,10 @@ class HumanInput:
     continuous mode): the instructions (oldest first), the latest one's grounding, the gesture."""
 
     instructions: tuple[str, ...] = ()
-    grounding: Grounding | None = None
+    grounding: InstructionGrounding | None = None
     cone: GestureCone | None = None
 
-    def instructed(self, text: str, grounding: Grounding, mode: Mode) -> HumanInput:
+    def instructed(self, text: str, grounding: InstructionGrounding, mode: Mode) -> HumanInput:
         """With `text` replacing the instructions in effect, or added to them."""
         kept = self.instructions if mode == "add" else ()
         return HumanInput((*kept, text), grounding, self.cone)

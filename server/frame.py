@@ -27,7 +27,7 @@ from legs_core.planning import PlanStats
 from legs_core.world import World
 from robot_bridge import Detection, LookResult, PrimitiveResult
 
-from .grounding import Grounding, Mark
+from .grounding import InstructionGrounding, Mark
 
 SCHEMA_VERSION: Final = 1  # bump on any change a reader of an older frame would misread
 MATCHING_KAPPA_FRACTION = 0.5  # a mark "matches" the words at kappa >= this fraction of the best
@@ -225,7 +225,7 @@ class Published:
     vision: VisionConfig
     history: tuple[HistoryPoint, ...]
     look: LookResult | None
-    grounding: Grounding | None
+    grounding: InstructionGrounding | None
 
     @classmethod
     def of(cls, frame: Frame, **rest: Any) -> Published:
@@ -255,7 +255,7 @@ def found(world: World, cell: int) -> FrameFound:
     )
 
 
-def marks(grounding: Grounding | None) -> FrameMarks | None:
+def marks(grounding: InstructionGrounding | None) -> FrameMarks | None:
     if grounding is None or grounding.mark_grounder is None:
         return None
     return FrameMarks(

@@ -6,7 +6,7 @@
   on the paper's robot, Set-of-Marks grounding of the robot's camera frames
   (`legs_core.perception.grounding`): regions -> numbered marks -> kappa per mark (the chat VLM
   when LEGS_VLM_BASE_URL is set, else the offline grounder) -> the map cell under each mark's
-  foot. A scene object's cell keeps its description's kappa (`Grounding.kappa_by_cell` says
+  foot. A scene object's cell keeps its description's kappa (`InstructionGrounding.kappa_by_cell` says
   why); cells only marks cover take the best mark's. Eq. 5 is `legs_core.observation.language_loglik`.
 - A pointing ray drawn on the map becomes a gesture cone through `gesture_cone` (Eq. 6) with all
   vectors along the drawn direction, so its opening is the configured minimum.
@@ -62,7 +62,7 @@ class Mark:
 
 
 @dataclass(frozen=True)
-class Grounding:
+class InstructionGrounding:
     """kappa per object id and which grounder produced it; with the Set-of-Marks marks of the
     camera frames of `look`, their grounder and, when that grounding failed, why."""
 
@@ -104,12 +104,12 @@ def embedder(use_embeddings: bool) -> embeddings.Embedder:
     return embeddings.default_embedder() if use_embeddings else embeddings.LexicalEmbedder()
 
 
-def ground_utterance(world: World, utterance: str, use_embeddings: bool) -> Grounding:
+def ground_utterance(world: World, utterance: str, use_embeddings: bool) -> InstructionGrounding:
     """kappa of each scene object for `utterance`; blocking (the embedding model may load)."""
     model = embedder(use_embeddings)
     scores = embeddings.similarity(utterance, [o.description for o in world.objects], model)
     name = "lexical fallback (word overlap)" if isinstance(model, embeddings.LexicalEmbedder) else model.name
-    return Grounding({o.id: float(k) for o, k in zip(world.objects, scores, strict=True)}, name)
+    return InstructionGrounding({o.id: float(k) for o, k in zip(world.objects, scores, strict=True)}, name)
 
 
 def ground_instruction(
@@ -118,7 +118,7 @@ def ground_instruction(
     look: LookResult | None,
     use_embeddings: bool,
     perception: PerceptionSettings,
-) -> Grounding:
+) -> InstructionGrounding:
     """kappa per scene object and per mark of each of the look's camera frames; blocking.
 
     A Set-of-Marks failure (the chat VLM unreachable, OpenCV missing) keeps the objects' kappa
@@ -158,7 +158,7 @@ def frame_marks(
     ]
 
 
-def language_layer(world: World, grounding: Grounding, cfg: LegsConfig) -> np.ndarray:
+def language_layer(world: World, grounding: InstructionGrounding, cfg: LegsConfig) -> np.ndarray:
     """(H, W) log P_l of Eq. 5 from the grounding's kappa per cell."""
     return language_loglik(kappa_map(world.shape, grounding.kappa_by_cell(world), cfg.language), cfg.language)
 

@@ -28,7 +28,7 @@ from robot_bridge.sim import object_colour
 
 from .colormap import OBSTACLE, colourise, css_gradient
 from .frame import Frame, FrameFound, HistoryPoint, Published, matching_marks
-from .grounding import Grounding
+from .grounding import InstructionGrounding
 from .session import Session
 from .stream import dequantise
 from .text import markdown_text
@@ -128,7 +128,7 @@ class SceneView:
         self._wake = threading.Event()
         self._world: World | None = None
         self._look: LookResult | None = None  # the look drawn last (held, so it is not a reused id)
-        self._grounding: Grounding | None = None  # the instruction whose marks were drawn on it
+        self._grounding: InstructionGrounding | None = None  # the instruction whose marks were drawn on it
         self._cone: tuple[float, ...] | None = None
         self._eye: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
         self._build_gui()
@@ -366,7 +366,7 @@ class SceneView:
         if reveal:
             self._target.data = (steps, np.array([p.target_belief or 0.0 for p in points]))
 
-    def _draw_camera(self, look: LookResult | None, grounding: Grounding | None) -> None:
+    def _draw_camera(self, look: LookResult | None, grounding: InstructionGrounding | None) -> None:
         if look is None or not look.frames or (look is self._look and grounding is self._grounding):
             return
         self._look, self._grounding = look, grounding
@@ -376,7 +376,7 @@ class SceneView:
             self._camera.image = look.frames[0].image
 
 
-def camera_panel(look: LookResult, grounding: Grounding | None) -> np.ndarray:
+def camera_panel(look: LookResult, grounding: InstructionGrounding | None) -> np.ndarray:
     """The look's first frame with the Set-of-Marks marks of `grounding` that match the words
     when it was grounded on this look (each numbered and captioned with its kappa, the best in
     green), else with the robot's detections."""

@@ -39,7 +39,7 @@ from robot_bridge import CameraFrame
 
 from .episode import Carried, Episode, HumanInput, Mode, check_mode
 from .frame import Published, cone_json, joined, scene_json
-from .grounding import Grounding, gesture_layer
+from .grounding import InstructionGrounding, gesture_layer
 from .recording import Event, Recorder
 from .robot_link import RobotFactory, RobotLink
 from .settings import CHOICES, ENGINE, LoopSettings, SessionError
@@ -180,7 +180,7 @@ class Session:
                 )
             await self._control("configure", {**changes, **engine})
 
-    async def instruct(self, text: str, mode: Mode = "replace") -> Grounding:
+    async def instruct(self, text: str, mode: Mode = "replace") -> InstructionGrounding:
         """A typed or transcribed instruction that replaces the ones in effect or (`mode="add"`)
         joins them: the words in effect are grounded together (kappa per scene object and per
         Set-of-Marks mark of the robot's latest camera frames) and replace the words before them;

@@ -27,7 +27,7 @@ from robot_bridge import LookResult, Outcome, PrimitiveResult, RobotError
 
 from .episode import Episode, HumanInput
 from .frame import FrameDetection, FrameOutcome, FramePlan, detection, found
-from .grounding import Grounding, gesture_layer, ground_instruction
+from .grounding import InstructionGrounding, gesture_layer, ground_instruction
 from .recording import Event
 from .robot_link import RobotLink
 from .settings import SessionError
@@ -114,7 +114,7 @@ async def ground(
     pool: Executor,
     use_embeddings: bool,
     perception: PerceptionSettings,
-) -> tuple[Grounding, LookResult | None]:
+) -> tuple[InstructionGrounding, LookResult | None]:
     """An instruction grounded (in `pool`) on the scene's objects and the robot's latest camera
     frames, and those frames. Without frames the objects' kappa still grounds it; `mark_error`
     says why there are no marks."""
@@ -127,7 +127,11 @@ async def ground(
 
 
 def hear(
-    agent: SearchAgent, known: World, grounding: Grounding, seen: Mapping[int, str], cfg: LegsConfig
+    agent: SearchAgent,
+    known: World,
+    grounding: InstructionGrounding,
+    seen: Mapping[int, str],
+    cfg: LegsConfig,
 ) -> None:
     """The words in effect into the agent, replacing the words before them: their marks now
     (`seen_language`), and their kappa for the objects detected so far (`seen`: cell -> object id)."""
@@ -144,7 +148,7 @@ def human_layers(known: World, human: HumanInput, cfg: LegsConfig) -> dict[str, 
     return layers
 
 
-def seen_language(known: World, grounding: Grounding, cfg: LegsConfig) -> np.ndarray:
+def seen_language(known: World, grounding: InstructionGrounding, cfg: LegsConfig) -> np.ndarray:
     """(H, W) log P_l of Eq. 5 at instruction time at the cells under the Set-of-Marks marks of the
     robot's camera frames (seen, so evidence now), relative to the `background_kappa` that Eq. 5's
     kappa map gives a cell no mark covers; zero elsewhere. The scene objects' kappa reaches the
@@ -158,7 +162,7 @@ def seen_language(known: World, grounding: Grounding, cfg: LegsConfig) -> np.nda
     return (language_loglik(kappa, lang) - background).reshape(known.shape)
 
 
-def words_at(grounding: Grounding | None, seen: Mapping[int, str]) -> dict[int, float] | None:
+def words_at(grounding: InstructionGrounding | None, seen: Mapping[int, str]) -> dict[int, float] | None:
     """The words' kappa for the objects detected at cells `seen` (cell -> object id); None without words."""
     if grounding is None:
         return None
@@ -173,7 +177,7 @@ def find(agent: SearchAgent, pose: int) -> int:
 
 
 def look_detections(
-    world: World, look: LookResult, grounding: Grounding | None
+    world: World, look: LookResult, grounding: InstructionGrounding | None
 ) -> tuple[tuple[FrameDetection, ...], set[int]]:
     """A LOOK's detections and the cells of those that count for Eq. 4: the objects of the task's
     category (`task_category`), any object before words."""
@@ -183,7 +187,7 @@ def look_detections(
     return detections, cells
 
 
-def task_category(world: World, grounding: Grounding | None) -> str | None:
+def task_category(world: World, grounding: InstructionGrounding | None) -> str | None:
     """The category of object the robot is told to find (docs/architecture.md, "The task"): that of
     the objects the words describe best, when they share one; None (any object) otherwise."""
     if grounding is None or not grounding.kappa:
