@@ -86,7 +86,7 @@ def _run_then_pause(client: TestClient) -> int:
     client.post("/api/session/control", json={"action": "start"}, headers=AUTH)
     client.post("/api/session/control", json={"action": "pause"}, headers=AUTH)
     step = frame(client)["step"]
-    while wait_for(lambda seen=step: frame(client)["step"] != seen, timeout=3.0):  # a move takes seconds under load
+    while wait_for(lambda seen=step: frame(client)["step"] != seen, timeout=3.0):  # moves take seconds loaded
         step = frame(client)["step"]
     return step
 
