@@ -168,12 +168,29 @@ def test_modality_and_solver_benches_quick(tmp_path) -> None:
     assert benches.main("modality", ["--quick", "--workers", "2", "--out", str(tmp_path)]) == 0
     reports = {p.name.split("-")[0]: p for p in tmp_path.iterdir()}
     solvers = (reports["solvers"] / "report.md").read_text()
-    assert "| histogram | pouct |" in solvers and "pouct - heuristic = " in solvers
+    assert (
+        "| histogram | pouct |" in solvers and "pouct > heuristic: " in solvers and "## Our aims" in solvers
+    )
     modality = (reports["modality"] / "report.md").read_text()
     assert "| multimodal |" in modality and "## Success by environment" in modality
-    assert "gesture < multimodal: multimodal - gesture = " in modality and "paired over" in modality
+    assert "multimodal > gesture: " in modality and "paired over" in modality
     assert (reports["modality"] / "success_by_environment.png").exists()
     assert (reports["modality"] / "belief_traces.png").exists()
+
+
+@pytest.mark.slow
+def test_particle_ablation_and_sensitivity_benches_quick(tmp_path) -> None:
+    from legs_core.experiments import particles
+
+    counts = ["--counts", "100", "500"]
+    assert particles.main(["--quick", "--trials", "1", "--seeds", "1", *counts, "--out", str(tmp_path)]) == 0
+    assert benches.main("ablation", ["--quick", "--trials", "1", "--out", str(tmp_path)]) == 0
+    assert benches.main("sensitivity", ["--quick", "--trials", "1", "--out", str(tmp_path)]) == 0
+    reports = {p.name.split("-")[0]: p for p in tmp_path.iterdir()}
+    assert "| 100 |" in (reports["particles"] / "report.md").read_text()
+    assert (reports["particles"] / "particles.png").exists()
+    assert "| plain PO-UCT |" in (reports["ablation"] / "report.md").read_text()
+    assert (reports["sensitivity"] / "sensitivity.png").exists()
 
 
 @pytest.mark.slow
