@@ -167,7 +167,7 @@ function wire() {
   document.getElementById("scene-upload").onclick = () => document.getElementById("scene-file").click();
   document.getElementById("scene-file").onchange = (ev) => upload("/api/scene", ev.target.files[0], "scene uploaded").then(refreshState);
   document.getElementById("gesture-upload").onclick = () => document.getElementById("gesture-file").click();
-  document.getElementById("gesture-file").onchange = (ev) => upload("/api/gesture/image", ev.target.files[0], "gesture read from the image");
+  document.getElementById("gesture-file").onchange = (ev) => uploadPhoto(ev.target.files[0]);
   wireRay();
   wireTalk();
   wireWebcam();
@@ -189,11 +189,22 @@ function slider(id, send) {
 
 function patch(body) { return call("PATCH", "/api/session/settings", body, "settings changed"); }
 
-function upload(path, file, done) {
+function upload(path, file, done, fields = {}) {
   if (!file) return Promise.resolve(null);
   const form = new FormData();
   form.append("file", file, file.name || "upload");
+  Object.entries(fields).forEach(([name, value]) => form.append(name, value));
   return call("POST", path, form, done);
+}
+
+/** A photo of a person pointing: placed by the camera pose the operator typed (else the robot's
+ * camera), applied to the belief or, with "preview only", read and checked without changing it. */
+function uploadPhoto(file) {
+  const pose = document.getElementById("photo-pose").value.trim();
+  const preview = document.getElementById("photo-preview").checked;
+  const fields = { apply: preview ? "false" : "true", ...(pose ? { camera_pose: pose } : {}) };
+  const done = preview ? "gesture read (preview: the belief is unchanged)" : "gesture read from the image";
+  return upload("/api/gesture/image", file, done, fields);
 }
 
 /** kappa per scene object, then the Set-of-Marks marks that match the words (kappa at least
