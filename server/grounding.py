@@ -5,8 +5,9 @@
   embeddings off, its lexical word-overlap backend, reported as the "lexical fallback". And, as
   on the paper's robot, Set-of-Marks grounding of the robot's camera frames
   (`legs_core.perception.grounding`): regions -> numbered marks -> kappa per mark (the chat VLM
-  when LEGS_VLM_BASE_URL is set, else the offline grounder) -> the map cell under each mark's
-  foot. A scene object's cell keeps its description's kappa (`InstructionGrounding.kappa_by_cell` says
+  when LEGS_VLM_BASE_URL is set, else the offline grounder: a calibrated probability that the
+  mark is what the words mean; its models load once per process) -> the map cell under each
+  mark's foot. A scene object's cell keeps its description's kappa (`InstructionGrounding.kappa_by_cell` says
   why); cells only marks cover take the best mark's. Eq. 5 is `legs_core.observation.language_loglik`.
 - A pointing ray drawn on the map becomes a gesture cone through `gesture_cone` (Eq. 6) with all
   vectors along the drawn direction, so its opening is the configured minimum.

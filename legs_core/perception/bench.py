@@ -2,8 +2,9 @@
 
 - pose and pointing per 1280x720 frame (target <= 100 ms): `--frame` with a person in it; without
   one, a generated frame with nobody (the detector's cost only);
-- offline grounding per frame with 20 regions (<= 500 ms): a generated 1280x720 scene, with and
-  without OCR;
+- offline grounding per frame with 20 regions, as the server does it after its first frame
+  (<= 300 ms, issue 18): the models loaded once (timed apart), then new instructions on
+  `--grounding-frame` (default: a generated 1280x720 scene), with and without OCR;
 - kappa for 50 candidates after warm-up (<= 50 ms): a new utterance against 50 descriptions;
 - speech real-time factor (<= 0.5): espeak-ng audio of an instruction, when espeak-ng and sox exist.
 """
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-TARGETS = {"pose": 100.0, "grounding": 500.0, "kappa": 50.0, "speech_rtf": 0.5}
+TARGETS = {"pose": 100.0, "grounding": 300.0, "kappa": 50.0, "speech_rtf": 0.5}
 UTTERANCES = (
     "the red cup",
     "the blue bottle on the left",
@@ -37,6 +38,7 @@ def main_bench(argv: Sequence[str]) -> int:
     parser = argparse.ArgumentParser(prog="legs bench perception", description=__doc__.splitlines()[0])
     parser.add_argument("--frame", type=Path, help="a 1280x720 frame with a pointing person")
     parser.add_argument("--intrinsics", type=Path, help="the frame's intrinsics JSON")
+    parser.add_argument("--grounding-frame", type=Path, help="a frame to ground instructions on")
     parser.add_argument("--repeats", type=int, default=10)
     parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one core")
     args = parser.parse_args(list(argv))
@@ -44,7 +46,7 @@ def main_bench(argv: Sequence[str]) -> int:
         _one_core()
     print(f"perception benchmark ({'all cores' if args.all_cores else 'one core'}, {args.repeats} repeats)")
     _report("pose + pointing per frame", _bench_pose(args.frame, args.intrinsics, args.repeats), "ms", "pose")
-    grounding_ms, ocr_free_ms = _bench_grounding(args.repeats)
+    grounding_ms, ocr_free_ms = _bench_grounding(args.repeats, args.grounding_frame)
     _report("offline grounding, 20 regions, OCR", grounding_ms, "ms", "grounding")
     _report("offline grounding, 20 regions, no OCR", ocr_free_ms, "ms", "grounding")
     _report("kappa for 50 candidates (MiniLM, warm)", _bench_kappa(args.repeats), "ms", "kappa")
@@ -112,17 +114,32 @@ def bench_scene(n_objects: int = 20, seed: int = 0) -> np.ndarray:
     return frame
 
 
-def _bench_grounding(repeats: int) -> tuple[float, float]:
-    from .grounding import OfflineGrounder, ground
+def _bench_grounding(repeats: int, frame_path: Path | None) -> tuple[float, float]:
+    from .draw import read_rgb
+    from .grounding import OfflineGrounder, ground, load_models
     from .regions import propose_regions
 
-    frame = bench_scene()
+    frame = read_rgb(frame_path) if frame_path else bench_scene()
+    start = time.perf_counter()
     grounder = OfflineGrounder()
-    print(f"  scene: 1280x720, {len(propose_regions(frame))} regions proposed")
-    queries = iter(UTTERANCES * (repeats + 1) * 2)
+    load_models(grounder, ocr=True)
+    print(f"  loading the models (MiniLM, calibration, OCR): {time.perf_counter() - start:.2f} s, once")
+    start = time.perf_counter()
+    ground(frame, "the first instruction", grounder, ocr=True)
+    print(f"  first frame: {1000 * (time.perf_counter() - start):.0f} ms")
+    print(f"  frame: {frame.shape[1]}x{frame.shape[0]}, {len(propose_regions(frame))} regions proposed")
+    queries = iter([f"{u} {i}" for i in range(2 * repeats + 4) for u in GROUNDING_UTTERANCES])
     with_ocr = _median_time(lambda: ground(frame, next(queries), grounder, ocr=True), repeats)
     without = _median_time(lambda: ground(frame, next(queries), grounder, ocr=False), repeats)
     return with_ocr, without
+
+
+GROUNDING_UTTERANCES = (  # new words each time (nothing cached), a landmark among them
+    "the blue cup on the right",
+    "the second cup from the left",
+    "the cup nearest the door",
+    "the red one",
+)
 
 
 def _bench_kappa(repeats: int) -> float:

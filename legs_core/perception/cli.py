@@ -300,9 +300,12 @@ def main_ground(argv: Sequence[str]) -> int:
 
 def _ground(args: argparse.Namespace) -> int:
     import dataclasses
+    import time
 
+    from .calibration import SHOW_THRESHOLD
     from .draw import draw_marks, read_rgb, write_rgb
-    from .grounding import ground, make_grounder
+    from .grounding import ground, load_models, make_grounder
+    from .referring import parse_referring
     from .regions import Sam2Proposer, propose_regions
     from .settings import PerceptionSettings
 
@@ -313,25 +316,28 @@ def _ground(args: argparse.Namespace) -> int:
         vlm_model=args.model or settings.vlm_model,
     )
     rgb = read_rgb(args.image)
+    ocr = settings.ocr and not args.no_ocr
+    started = time.perf_counter()
+    grounder = make_grounder(args.grounder, settings)
+    load_models(grounder, ocr)
+    loaded = time.perf_counter()
     if args.proposer == "sam2":
         if not settings.sam2_config or not settings.sam2_checkpoint:
             raise ValueError("--proposer sam2 needs LEGS_SAM2_CONFIG and LEGS_SAM2_CHECKPOINT")
         regions = Sam2Proposer(settings.sam2_config, settings.sam2_checkpoint)(rgb, args.max_regions)
     else:
         regions = propose_regions(rgb, max_regions=args.max_regions)
-    result = ground(
-        rgb,
-        args.instruction,
-        make_grounder(args.grounder, settings),
-        regions,
-        ocr=settings.ocr and not args.no_ocr,
-        max_regions=args.max_regions,
-    )
+    result = ground(rgb, args.instruction, grounder, regions, ocr=ocr, max_regions=args.max_regions)
+    grounded = time.perf_counter()
     report: dict[str, Any] = {
         "image": str(args.image),
         "instruction": result.instruction,
+        "referring": _referring_json(parse_referring(args.instruction)),
         "grounder": result.grounder,
         "best_mark": None if result.best is None else result.best + 1,
+        "shown_marks": [i + 1 for i in result.shown()],
+        "show_threshold": SHOW_THRESHOLD,
+        "timing_s": {"load_models": _r(loaded - started), "ground": _r(grounded - loaded)},
     }
     marks = [
         {"mark": i + 1, "box": list(r.box), "kappa": _r(k), "text": r.text}
@@ -349,10 +355,27 @@ def _ground(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
+        shown = set(report["shown_marks"])
         for m in marks:
-            best = " <- best" if m["mark"] == report["best_mark"] else ""
+            best = (
+                " <- best"
+                if m["mark"] == report["best_mark"]
+                else (" <- matches" if m["mark"] in shown else "")
+            )
             print(f"mark {m['mark']:2d} kappa {m['kappa']:.3f} {m.get('description', m['box'])}{best}")
+        timing = report["timing_s"]
+        print(f"loading the models took {timing['load_models']:.2f} s, grounding {timing['ground']:.3f} s")
     return 0
+
+
+def _referring_json(referring: Any) -> dict[str, Any]:
+    """What the parser read in the instruction."""
+    return {
+        "noun": referring.noun,
+        "kind": referring.kind,
+        "colours": list(referring.colours),
+        "relations": [repr(r) for r in referring.relations],
+    }
 
 
 def _kappa_cells(args: argparse.Namespace, result: Any) -> dict[str, float]:
@@ -464,20 +487,38 @@ def _eval_gesture(args: argparse.Namespace) -> int:
 
 
 def main_eval_grounding(argv: Sequence[str]) -> int:
-    """`legs eval grounding --dataset DIR [--grounder auto|offline|chat] [--no-ocr] [--json]`: Table 2."""
+    """`legs eval grounding --dataset DIR` (Table 2) or `--labels FILE [--rendered N]` (kappa on
+    labelled frames: top-1, separation, calibration; `--fit OUT.yaml` fits the calibration first)."""
     parser = argparse.ArgumentParser(
-        prog="legs eval grounding", description="Table 2 on YouRefIt-format data."
+        prog="legs eval grounding",
+        description="Table 2 on YouRefIt-format data, or kappa on labelled frames.",
     )
-    parser.add_argument("--dataset", type=Path, required=True)
+    parser.add_argument("--dataset", type=Path, help="YouRefIt-format folder: the paper's Table 2")
+    parser.add_argument(
+        "--labels", type=Path, help="YAML of labelled real frames (grounding_data.load_labels)"
+    )
+    parser.add_argument(
+        "--images", type=Path, help="folder of the labelled frames (default: the file's image_root)"
+    )
+    parser.add_argument(
+        "--rendered", type=int, default=0, metavar="N", help="also N rendered rooms (and N/2 held out)"
+    )
+    parser.add_argument("--split", default="all", choices=["all", "fit", "held_out"])
+    parser.add_argument(
+        "--fit", type=Path, metavar="OUT.yaml", help="fit the calibration on the fit split first"
+    )
+    parser.add_argument("--calibration", type=Path, help="calibration file (default: the shipped one)")
+    parser.add_argument("--reliability", type=Path, metavar="OUT.png", help="write the reliability diagram")
     parser.add_argument("--grounder", default="auto", choices=["auto", "offline", "chat"])
     parser.add_argument("--no-ocr", action="store_true")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(list(argv))
-    return _run("eval grounding", lambda: _eval_grounding(args))
+    if (args.dataset is None) == (args.labels is None and not args.rendered):
+        parser.error("give --dataset (Table 2), or --labels and/or --rendered (kappa)")
+    return _run("eval grounding", lambda: _eval_grounding(args) if args.dataset else _eval_kappa(args))
 
 
 def _eval_grounding(args: argparse.Namespace) -> int:
-    import dataclasses
 
     from .dataset import load_samples
     from .grounding import make_grounder
@@ -487,16 +528,89 @@ def _eval_grounding(args: argparse.Namespace) -> int:
     settings = PerceptionSettings.from_env()
     grounder = make_grounder(args.grounder, settings)
     rows = evaluate_grounding(load_samples(args.dataset), grounder, ocr=settings.ocr and not args.no_ocr)
-    if args.json:
+    return _print_rows(args.json, grounder.name, rows, format_table(rows))
+
+
+def _eval_kappa(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from .calibration import fit, load_calibration
+    from .embeddings import default_embedder
+    from .grounding import OfflineGrounder, make_grounder
+    from .grounding_data import frame_marks, load_labels, rendered_frames
+    from .grounding_eval import evaluate_kappa, format_kappa_table, plot_reliability, summarise_kappa
+    from .settings import PerceptionSettings
+
+    settings = PerceptionSettings.from_env()
+    frames = load_labels(args.labels, args.images) if args.labels else []
+    frames += rendered_frames(range(args.rendered), "fit")
+    frames += rendered_frames(range(RENDERED_HELD_OUT, RENDERED_HELD_OUT + args.rendered // 2), "held_out")
+    marks = frame_marks(frames, ocr=settings.ocr and not args.no_ocr)
+    if args.fit:
+        provenance = _provenance(args, marks)
+        calibration = fit([m for m in marks if m.frame.split == "fit"], default_embedder(), provenance)
+        grounder: Any = OfflineGrounder(calibration=calibration)
+    elif args.grounder == "offline" or (args.grounder == "auto" and not settings.vlm_base_url):
+        grounder = OfflineGrounder(calibration=load_calibration(args.calibration))
+    else:
+        grounder = make_grounder(args.grounder, settings)
+    outcomes = [o for o in evaluate_kappa(marks, grounder) if args.split in ("all", o.split)]
+    rows = summarise_kappa(outcomes)
+    if args.fit:
+        calibration.provenance["results"] = [_r_tree(dataclasses.asdict(r)) for r in rows]
+        calibration.save(args.fit)
+    if args.reliability:
+        plot_reliability(outcomes, args.reliability, f"kappa reliability ({grounder.name} grounder)")
+    return _print_rows(args.json, f"{grounder.name}; split: {args.split}", rows, format_kappa_table(rows))
+
+
+def _print_rows(as_json: bool, grounder: str, rows: Sequence[Any], table: str) -> int:
+    """An evaluation's rows as JSON, or as its table under the grounder's name."""
+    import dataclasses
+
+    if as_json:
         print(
             json.dumps(
-                {"grounder": grounder.name, "rows": [_r_tree(dataclasses.asdict(r)) for r in rows]}, indent=2
+                {"grounder": grounder, "rows": [_r_tree(dataclasses.asdict(r)) for r in rows]}, indent=2
             )
         )
     else:
-        print(f"grounder: {grounder.name}")
-        print(format_table(rows))
+        print(f"grounder: {grounder}")
+        print(table)
     return 0
+
+
+RENDERED_HELD_OUT = 1000  # rendered rooms from this seed on are held out
+
+
+def _provenance(args: argparse.Namespace, marks: Sequence[Any]) -> dict[str, Any]:
+    """Where a fitted calibration's data came from (written into the calibration file)."""
+    import datetime
+    import hashlib
+    import subprocess
+
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False)
+    counts: dict[str, dict[str, int]] = {}
+    for m in marks:
+        row = counts.setdefault(
+            f"{m.frame.source}/{m.frame.split}", {"frames": 0, "instructions": 0, "marks": 0}
+        )
+        row["frames"] += 1
+        row["instructions"] += len(m.frame.instructions)
+        row["marks"] += len(m.regions) * len(m.frame.instructions)
+    return {
+        "fitted": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "git_commit": commit.stdout.strip() or None,
+        "command": "legs eval grounding " + " ".join(sys.argv[3:] if len(sys.argv) > 3 else []),
+        "labels": str(args.labels) if args.labels else None,
+        "labels_sha256": hashlib.sha256(args.labels.read_bytes()).hexdigest() if args.labels else None,
+        "rendered": {
+            "fit_seeds": [0, args.rendered],
+            "held_out_seeds": [RENDERED_HELD_OUT, RENDERED_HELD_OUT + args.rendered // 2],
+        },
+        "fitted_on": "the fit split only; the results below are for every split",
+        "counts": counts,
+    }
 
 
 def _r_tree(value: Any) -> Any:

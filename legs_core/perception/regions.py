@@ -1,14 +1,14 @@
 """Region proposals and their descriptions, the first half of Set-of-Marks grounding.
 
 Offline default (`propose_regions`): the frame, shrunk to at most 320 pixels a side, is clustered
-by colour (k-means in CIE Lab) and cut into the connected components of each colour cluster.
-Components that touch and whose colours differ by shading alone (`same_shade`) are joined, so
-that a shaded object, which k-means cuts into bands from its lit to its shadowed side, is one
-region whose box stands on the object's foot. Each joined group that is neither tiny nor
-background-sized is a region, coloured by its most chromatic pixels (the lit side) and ranked
-by how much it stands out from a ring around it times how fully it fills its box (objects are
-compact, wall and floor fragments are not). SAM2 (`Sam2Proposer`) replaces this when the `sam2`
-package and weights are given.
+by colour (`quantise_colours`: k-means in CIE Lab over the distinct colours) and cut into the
+connected components of each colour cluster. Components that touch and whose colours differ by
+shading alone (`same_shade`) are joined, so that a shaded object, which k-means cuts into bands
+from its lit to its shadowed side, is one region whose box stands on the object's foot. Each
+joined group that is neither tiny nor background-sized is a region, coloured by its most chromatic
+pixels (the lit side) and ranked by how much it stands out from a ring around it times how fully
+it fills its box (objects are compact, wall and floor fragments are not). SAM2 (`Sam2Proposer`)
+replaces this when the `sam2` package and weights are given.
 
 `describe_regions` turns each region into the words an instruction uses: a colour name, a size,
 its place in the image and among the other regions, and any text OCR reads inside it.
@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+SEED_PIXELS = 0.0005  # a colour bin seeds a cluster only with this fraction of the pixels (not noise)
 WORK_SIDE = 320  # pixels: the long side proposals are computed at
 OCR_SIDE = 640  # pixels: the long side OCR's text detector works at
 # two colour clusters are shades of one colour (`same_shade`) within these
@@ -64,11 +65,11 @@ def propose_regions(
     rgb: np.ndarray,
     max_regions: int = 20,
     clusters: int = 16,
-    min_area: float = 0.0005,
+    min_area: float = 0.0003,
     max_area: float = 0.25,
 ) -> list[Region]:
     """Colour-cluster components joined across shading (module docstring); areas are fractions of
-    the frame."""
+    the frame (min_area 0.0003 keeps a 20x30-pixel cup of a 1280x720 frame)."""
     import cv2
 
     height, width = rgb.shape[:2]
@@ -78,9 +79,7 @@ def propose_regions(
     )
     small = cv2.GaussianBlur(small, (3, 3), 0)
     lab = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float32)
-    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 8, 1.0)
-    cv2.setRNGSeed(0)
-    _, labels, centres = cv2.kmeans(lab, clusters, None, criteria, 1, cv2.KMEANS_PP_CENTERS)  # type: ignore[call-overload]
+    labels, centres = quantise_colours(lab, clusters)
     components, cluster_of = _components(labels.reshape(small.shape[:2]), clusters)
     groups = _join_shades(components, cluster_of, centres)
     sizes = np.bincount(groups[groups >= 0])
@@ -88,6 +87,40 @@ def propose_regions(
     regions = [_group_region(small, lab, groups == g, scale) for g in kept]
     regions.sort(key=lambda r: -r.score)
     return _suppress(regions)[:max_regions]
+
+
+def quantise_colours(
+    lab: np.ndarray, clusters: int, bin_size: int = 4, iterations: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) cluster of each of N Lab pixels and the (clusters, 3) centres, by weighted k-means over
+    the frame's distinct colours rather than its pixels. Colours are binned (`bin_size` Lab units
+    a side); a bin of n pixels weighs 1 + log2(n), and bins with fewer than SEED_PIXELS of the
+    pixels (noise, blurred edges) seed nothing. Seeds are chosen farthest-first (each the bin
+    farthest from the seeds so far), so a small vivid object, whose colour lies far from the
+    floor's and the walls', always gets a cluster; k-means over pixels, seeded at random,
+    spends its clusters on the floor and walls and may leave it none (it then melts into a floor
+    cluster). Deterministic."""
+    binned = (lab // bin_size).astype(np.int64)
+    keys = (binned[:, 0] * 256 + binned[:, 1]) * 256 + binned[:, 2]
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    means = np.zeros((len(counts), 3))
+    np.add.at(means, inverse, lab)
+    means /= counts[:, None]
+    weights = 1.0 + np.log2(counts)
+    candidates = np.flatnonzero(counts >= min(max(3.0, SEED_PIXELS * len(lab)), counts.max()))
+    seeds = [int(np.argmax(counts))]
+    nearest = ((means - means[seeds[0]]) ** 2).sum(axis=1)
+    for _ in range(min(clusters, len(candidates)) - 1):
+        seeds.append(int(candidates[np.argmax(nearest[candidates])]))
+        nearest = np.minimum(nearest, ((means - means[seeds[-1]]) ** 2).sum(axis=1))
+    centres = means[seeds]
+    for _ in range(iterations):
+        label = np.argmin(((means[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
+        mass = np.bincount(label, weights, len(centres))
+        moved = np.stack([np.bincount(label, weights * means[:, d], len(centres)) for d in range(3)], axis=1)
+        centres = np.where(mass[:, None] > 0, moved / np.maximum(mass, 1e-9)[:, None], centres)
+    label = np.argmin(((means[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
+    return label[inverse], centres.astype(np.float32)
 
 
 def _components(labels: np.ndarray, clusters: int) -> tuple[np.ndarray, np.ndarray]:

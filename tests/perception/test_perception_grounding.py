@@ -175,6 +175,9 @@ def test_ground_command_with_the_chat_grounder(vlm_server, tmp_path: Path, capsy
     assert code == 0
     report = json.loads(capsys.readouterr().out)
     assert report["grounder"] == "chat" and report["best_mark"] == 2
+    assert report["shown_marks"] == [2]  # the one mark at kappa >= 0.5
+    assert set(report["timing_s"]) == {"load_models", "ground"}
+    assert report["referring"]["noun"] == "cup" and report["referring"]["colours"] == ["red"]
     assert out.is_file()
 
 

@@ -53,6 +53,13 @@ def red_cups(world: World) -> dict[str, int]:
     return {o.id: world.cell_index(*o.cell) for o in world.objects if o.attributes.get("color") == "red"}
 
 
+def mostly_inside(box: tuple[int, int, int, int], other: tuple[int, int, int, int]) -> bool:
+    """At least half of `box` lies inside `other` (a floor square around the ball does not)."""
+    ix = max(0, min(box[2], other[2]) - max(box[0], other[0]))
+    iy = max(0, min(box[3], other[3]) - max(box[1], other[1]))
+    return ix * iy >= 0.5 * (box[2] - box[0]) * (box[3] - box[1])
+
+
 def in_clear_view(look: LookResult, detection: Detection) -> bool:
     """Wholly inside the frame, at least 8 pixels wide, and overlapping no other object's box."""
     height, width = look.frames[0].image.shape[:2]
@@ -71,9 +78,9 @@ def test_a_shaded_ball_is_one_region_coloured_by_its_lit_side_on_its_cell() -> N
     look = look_from(KITCHEN, Pose(3, 0, 0))
     (cup,) = [d for d in look.detections if d.object_id == "cup_floor"]
     result, cells = marks_on_map(KITCHEN, look)
-    over_cup = [i for i, r in enumerate(result.regions) if box_iou(r.box, cup.bbox) > 0]
-    assert len(over_cup) == 1  # not the lit top, the middle band and the shadow as three
-    (i,) = over_cup
+    on_cup = [i for i, r in enumerate(result.regions) if mostly_inside(r.box, cup.bbox)]
+    assert len(on_cup) == 1  # not the lit top, the middle band and the shadow as three
+    (i,) = on_cup
     assert box_iou(result.regions[i].box, cup.bbox) > 0.7
     assert colour_name(result.regions[i].mean_rgb) == "red"
     assert cells[i] == CUP_FLOOR
