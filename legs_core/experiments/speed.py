@@ -3,11 +3,12 @@
 For each grid size the scene has one target, three identical distractors and 10% obstacles.
 PO-UCT runs at depth 10 from a uniform belief on one core, after a warm-up that compiles it.
 The belief update is timed two ways, both through `SearchAgent`: one histogram update given a
-precomputed modality map, and the whole step with all three modalities (vision from a LOOK, gesture
-cone, language kappa, Eq. 1 fusion, Eq. 3 update). With pomdp-py installed (the `bench` extra), its Cython POUCT runs in the same
-process on its own multi-object-search domain at the same size and depth, for the ratio, and on
-the LEGS domain itself (`legs_core.reference.pomdp_py_legs`: the same T, O, R, action set and
-rollout), against our PO-UCT at the same number of simulations from the same belief.
+precomputed modality map, and the whole step with all three modalities (vision from a LOOK,
+gesture cone, language kappa, Eq. 1 fusion, Eq. 3 update). With pomdp-py installed (the `bench`
+extra), its Cython POUCT runs in the same process on its own multi-object-search domain at the
+same size and depth, for the ratio, and on the LEGS domain itself
+(`legs_core.reference.pomdp_py_legs`: the same T, O, R, action set and rollout), against our
+PO-UCT at the same number of simulations from the same belief.
 """
 
 from __future__ import annotations

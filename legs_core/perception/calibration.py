@@ -62,7 +62,7 @@ class Calibration:
         return _sigmoid(referent_inputs(evidence, q) @ self.referent_coef + self.referent_intercept)
 
     def to_dict(self) -> dict[str, Any]:
-        def floats(a: np.ndarray) -> Any:
+        def floats(a: np.ndarray | float) -> Any:
             return np.round(np.asarray(a, dtype=float), 6).tolist()
 
         return {
@@ -125,7 +125,9 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         raise CalibrationError(f"{source}: expected kind, noun_phrase and referent models ({exc})") from None
 
 
-def fit_kind(features: np.ndarray, kinds: np.ndarray) -> tuple[np.ndarray, ...]:
+def fit_kind(
+    features: np.ndarray, kinds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Standardisation and a multinomial logistic model (class frequencies kept: its probabilities
     are calibrated ones)."""
     from sklearn.linear_model import LogisticRegression
@@ -166,8 +168,12 @@ def fit(marks: Sequence[FrameMarks], embedder: Embedder | None, provenance: dict
         for row, kind in zip(region_features(m.rgb, m.regions), m.kind_labels(), strict=True)
         if kind is not None
     ]
+    mean, scale, coef, intercept = fit_kind(np.array([r for r, _ in rows]), np.array([k for _, k in rows]))
     stage = Calibration(
-        *fit_kind(np.array([r for r, _ in rows]), np.array([k for _, k in rows])),
+        mean,
+        scale,
+        coef,
+        intercept,
         noun_phrase_coef=np.ones(3),
         noun_phrase_intercept=0.0,
         referent_coef=np.array([1.0, 1.0, 0.0, 0.0]),
@@ -180,8 +186,8 @@ def fit(marks: Sequence[FrameMarks], embedder: Embedder | None, provenance: dict
             referring = parse_referring(instruction.text)
             x.append(grounder.noun_phrase_inputs(m.regions, referring, _FrameCache(m.rgb)))
             y.append(m.noun_phrase_labels(instruction))
-    coef, intercept = fit_binary(np.concatenate(x), np.concatenate(y))
-    stage = replace(stage, noun_phrase_coef=coef, noun_phrase_intercept=intercept)
+    np_coef, np_intercept = fit_binary(np.concatenate(x), np.concatenate(y))
+    stage = replace(stage, noun_phrase_coef=np_coef, noun_phrase_intercept=np_intercept)
     grounder = OfflineGrounder(embedder, stage)
     x, y = [], []
     for m in marks:
@@ -189,5 +195,5 @@ def fit(marks: Sequence[FrameMarks], embedder: Embedder | None, provenance: dict
             evidence, q = grounder.evidence(m.rgb, m.regions, parse_referring(instruction.text))
             x.append(referent_inputs(evidence, q))
             y.append(m.referent_labels(instruction))
-    coef, intercept = fit_binary(np.concatenate(x), np.concatenate(y))
-    return replace(stage, referent_coef=coef, referent_intercept=intercept, provenance=provenance)
+    ref_coef, ref_intercept = fit_binary(np.concatenate(x), np.concatenate(y))
+    return replace(stage, referent_coef=ref_coef, referent_intercept=ref_intercept, provenance=provenance)

@@ -125,7 +125,8 @@ class OfflineGrounder:
         if with_text:
             said = [f'the text "{regions[i].text}"' for i in with_text]
             text[with_text] = similarity(referring.text, said, self._embedder)
-        return MarkEvidence(*inputs.T, log_relations, cosine, text), q
+        log_kind, log_colour, log_lookalike = inputs.T
+        return MarkEvidence(log_kind, log_colour, log_lookalike, log_relations, cosine, text), q
 
     def noun_phrase_inputs(
         self, regions: Sequence[Region], referring: Referring, cache: _FrameCache
@@ -192,7 +193,8 @@ class _FrameCache:
 
 
 def _landmark_phrases(referring: Referring) -> list[Referring]:
-    return [r.landmark for r in referring.relations if getattr(r, "landmark", None) is not None]
+    phrases = (getattr(r, "landmark", None) for r in referring.relations)
+    return [p for p in phrases if p is not None]
 
 
 SCORES_SCHEMA: dict[str, Any] = {
