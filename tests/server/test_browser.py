@@ -12,7 +12,6 @@ import contextlib
 import functools
 import http.server
 import os
-import subprocess
 import threading
 import time
 from collections.abc import Iterator
@@ -22,7 +21,7 @@ from typing import Any
 import httpx
 import pytest
 
-from server.bench_load import free_port, serve_command
+from tests.server.server_support import spawned_serve
 
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(os.environ.get("LEGS_TEST_ARTIFACTS", Path(__file__).parent / "artifacts"))
@@ -59,27 +58,8 @@ pytestmark = [
 @contextlib.contextmanager
 def serve(tmp_path: Path, *extra: str) -> Iterator[str]:
     """`legs serve` in a subprocess, as a user starts it; yields the console's base URL."""
-    port, viser_port = free_port(), free_port()
-    cmd = serve_command(port, viser_port, tmp_path / "rec.sqlite", TOKEN, "--step-interval", "0.25", *extra)
-    log = (tmp_path / "serve.log").open("w")
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=Path(__file__).parents[2])
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.time() + 90
-        while True:
-            try:
-                if httpx.get(base + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert proc.poll() is None, (tmp_path / "serve.log").read_text()
-            assert time.time() < deadline, "legs serve did not come up"
-            time.sleep(0.3)
+    with spawned_serve(tmp_path, TOKEN, "--step-interval", "0.25", *extra) as base:
         yield base
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-        log.close()
 
 
 @pytest.fixture(scope="module")

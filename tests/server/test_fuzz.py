@@ -14,14 +14,13 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
 
-from server.bench_load import free_port, serve_command
+from tests.server.server_support import spawned_serve
 
 TOKEN = "fuzz-token"
 EXAMPLES = os.environ.get("SCHEMATHESIS_EXAMPLES", "100")
@@ -46,28 +45,8 @@ pytestmark = [
 @pytest.fixture(scope="module")
 def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """`legs serve` (simulated robot, no 3D view, the greedy solver); yields its base URL."""
-    tmp = tmp_path_factory.mktemp("fuzz")
-    port = free_port()
-    cmd = serve_command(port, free_port(), tmp / "rec.sqlite", TOKEN, "--no-3d", "--solver", "greedy")
-    log = (tmp / "serve.log").open("w")
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=Path(__file__).parents[2])
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.time() + 90
-        while True:
-            try:
-                if httpx.get(base + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert proc.poll() is None, (tmp / "serve.log").read_text()
-            assert time.time() < deadline, "legs serve did not come up"
-            time.sleep(0.3)
+    with spawned_serve(tmp_path_factory.mktemp("fuzz"), TOKEN, "--no-3d", "--solver", "greedy") as base:
         yield base
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-        log.close()
 
 
 @pytest.mark.parametrize("who", ["operator", "visitor"])
