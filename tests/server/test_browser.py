@@ -235,6 +235,35 @@ def test_after_find_a_banner_says_what_was_found_and_run_is_off(served: str, con
     _clean(page)
 
 
+def test_a_photo_is_placed_by_the_typed_camera_pose_and_previewed_without_changing_the_belief(
+    served: str, context: Any, tmp_path: Path
+):
+    """The console sends the photo's camera pose and apply=false with a "preview only" upload, and
+    the belief stays as it was whatever the photo shows."""
+    from PIL import Image
+
+    page = _console(context, served)
+    before = page.evaluate("() => map.frame.belief")
+    pose = '{"position": [1, 0.5, 1.4], "yaw_deg": 90, "pitch_deg": -20}'
+    page.fill("#photo-pose", pose)
+    page.check("#photo-preview")
+    photo = tmp_path / "photo.png"
+    Image.new("RGB", (64, 48), (120, 120, 120)).save(photo)
+    # what the console puts in the form besides the file (Playwright does not show multipart bodies)
+    page.evaluate(
+        """() => { window.__sent = []; const send = window.fetch;
+        window.fetch = (url, opts) => { if (opts && opts.body instanceof FormData)
+          window.__sent.push(Object.fromEntries([...opts.body.entries()].filter(([k]) => k !== "file")));
+          return send(url, opts); }; }"""
+    )
+    with page.expect_response(lambda r: r.url.endswith("/api/gesture/image")):
+        page.set_input_files("#gesture-file", str(photo))
+    assert page.evaluate("() => window.__sent") == [{"apply": "false", "camera_pose": pose}]
+    page.wait_for_function("() => document.getElementById('status-line').innerText.length > 0")
+    assert page.evaluate("() => map.frame.belief") == before
+    _clean(page)
+
+
 def test_labels_stay_readable_on_pale_yellow_cells_and_marks_are_few(served: str, context: Any):
     page = _console(context, served)
     page.fill("#instruction", "the red cup")
