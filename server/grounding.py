@@ -7,8 +7,8 @@
   (`legs_core.perception.grounding`): regions -> numbered marks -> kappa per mark (the chat VLM
   when LEGS_VLM_BASE_URL is set, else the offline grounder: a calibrated probability that the
   mark is what the words mean; its models load once per process) -> the map cell under each
-  mark's foot. A scene object's cell keeps its description's kappa (`InstructionGrounding.kappa_by_cell` says
-  why); cells only marks cover take the best mark's. Eq. 5 is `legs_core.observation.language_loglik`.
+  mark's foot. The scene objects' kappa reaches the belief when a LOOK detects them (`server/steps.py`); cells
+  under marks take the best mark's. Eq. 5 is `legs_core.observation.language_loglik`.
 - A pointing ray drawn on the map becomes a gesture cone through `gesture_cone` (Eq. 6) with all
   vectors along the drawn direction, so its opening is the configured minimum.
 """
@@ -27,11 +27,9 @@ from legs_core.observation import (
     cell_points,
     gesture_cone,
     gesture_loglik,
-    kappa_map,
-    language_loglik,
 )
 from legs_core.perception import embeddings
-from legs_core.perception.grounding import Grounder, ground_frame, kappa_by_cell, make_grounder
+from legs_core.perception.grounding import Grounder, ground_frame, make_grounder
 from legs_core.perception.settings import PerceptionSettings
 from legs_core.world import World
 from robot_bridge import CameraFrame, LookResult
@@ -73,17 +71,6 @@ class InstructionGrounding:
     mark_grounder: str | None = None  # None: no camera frame to ground on
     mark_error: str | None = None
     look: LookResult | None = field(default=None, repr=False, compare=False)
-
-    def kappa_by_cell(self, world: World) -> dict[int, float]:
-        """kappa per map cell for Eq. 5. A scene object's cell keeps its description's kappa: the
-        map says what stands there, while a mark in that cell may be something else whose foot
-        lands there (the floor, a neighbour's edge, a raised object cast onto the floor), so
-        taking the larger would let such noise overrule what is known. A cell that only marks
-        cover takes its best mark's kappa: where the map lists nothing (a Spot's map), the marks
-        are the only language evidence."""
-        cells = np.array([m.cell for m in self.marks], dtype=int)
-        by_mark = kappa_by_cell(cells, np.array([m.kappa for m in self.marks]))
-        return by_mark | {world.cell_index(*world.object(oid).cell): k for oid, k in self.kappa.items()}
 
     def to_json(self) -> dict[str, Any]:
         """What the API answers and the recording keeps (with the instruction's text)."""
@@ -157,11 +144,6 @@ def frame_marks(
         Mark(frame.source, number, region.box, int(cell), float(k))
         for number, (region, cell, k) in enumerate(zip(result.regions, cells, result.kappa, strict=True), 1)
     ]
-
-
-def language_layer(world: World, grounding: InstructionGrounding, cfg: LegsConfig) -> np.ndarray:
-    """(H, W) log P_l of Eq. 5 from the grounding's kappa per cell."""
-    return language_loglik(kappa_map(world.shape, grounding.kappa_by_cell(world), cfg.language), cfg.language)
 
 
 def drawn_ray_cone(
